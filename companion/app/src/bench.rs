@@ -1,0 +1,133 @@
+//! `companion bench`: the fixed ID/OOD benchmark. Episodes run in parallel on all cores; every
+//! method sees the same scenes; results are deterministic except `Time`.
+use crate::clock::WallClock;
+use crate::missions;
+use crate::registry;
+use crate::report::{self, EpisodeRow};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use fafp_core::metrics::episode_metrics;
+use fafp_core::mission::Mission;
+use fafp_core::rollout::{run_episode, EpisodeContext, RolloutOptions};
+use fafp_core::scene::{generate_group, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Benchmark suite of embedded missions: id, ood or all (ignored when --mission is given).
+    #[arg(long, default_value = "id")]
+    pub suite: String,
+    /// Comma-separated methods, e.g. future-mpc,direct-chase.
+    #[arg(long, value_delimiter = ',', default_value = "future-mpc")]
+    pub methods: Vec<String>,
+    /// Output directory for summary.json, tables.md, episodes.csv, meta.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override the episode seed of every mission (the paper's is 123).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run only the first N effective episodes of each group.
+    #[arg(long)]
+    pub episodes_per_group: Option<usize>,
+    /// Mission files to run instead of the embedded suite (repeatable).
+    #[arg(long)]
+    pub mission: Vec<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Spatial bias (m) added to predicted futures (the paper's predictor-stress test uses 8).
+    #[arg(long, default_value_t = 0.0)]
+    pub future_bias: f32,
+    /// Bootstrap resamples.
+    #[arg(long, default_value_t = 10_000)]
+    pub resamples: usize,
+}
+
+pub struct Group {
+    pub mission: Mission,
+    pub scenes: Vec<Scene>,
+    pub skipped: Vec<(usize, String)>,
+}
+
+/// Generate every group's scenes (in parallel over groups).
+pub fn build_groups(missions: Vec<Mission>, limit: Option<usize>) -> Result<Vec<Group>> {
+    missions
+        .into_par_iter()
+        .map(|mut m| {
+            if let Some(n) = limit {
+                m.episodes = m.episodes.min(n);
+            }
+            let g = generate_group(&m)?;
+            Ok(Group { mission: m, scenes: g.scenes, skipped: g.skipped })
+        })
+        .collect()
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    let mut ms = if a.mission.is_empty() { missions::suite(&a.suite)? } else { a.mission.iter().map(|p| missions::load_file(p)).collect::<Result<_>>()? };
+    if let Some(s) = a.seed {
+        for m in &mut ms {
+            m.episode_seed = s;
+        }
+    }
+    if a.methods.is_empty() {
+        bail!("--methods is empty");
+    }
+    for name in &a.methods {
+        registry::make_planner(name)?;
+    }
+    if let Some(t) = a.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
+    }
+    let started = std::time::Instant::now();
+    eprintln!("generating scenes for {} groups…", ms.len());
+    let groups = build_groups(ms, a.episodes_per_group)?;
+    let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
+    let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: false };
+    let rows: Vec<EpisodeRow> = jobs
+        .par_iter()
+        .map(|&(g, e)| -> Result<Vec<EpisodeRow>> {
+            let gr = &groups[g];
+            let scene = &gr.scenes[e];
+            let ctx = EpisodeContext::new(scene);
+            let predictor = registry::make_predictor();
+            let clock = WallClock::new();
+            let mut out = vec![];
+            for method in &a.methods {
+                let mut planner = registry::make_planner(method)?;
+                let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
+                let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
+                out.push(EpisodeRow {
+                    split: gr.mission.split.as_str().to_string(),
+                    group: gr.mission.name.clone(),
+                    episode: scene.episode,
+                    candidate: scene.candidate,
+                    method: method.clone(),
+                    metrics,
+                    collided: res.collisions.iter().any(|c| *c),
+                    planner_failures: res.planner_failures,
+                    first_failure: res.first_failure.clone(),
+                });
+                bar.inc(1);
+            }
+            Ok(out)
+        })
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let skips: Vec<(String, usize, usize)> = groups.iter().map(|g| (g.mission.name.clone(), g.scenes.len(), g.skipped.len())).collect();
+    let skip_reasons: Vec<(String, usize, String)> = groups.iter().flat_map(|g| g.skipped.iter().map(|(c, r)| (g.mission.name.clone(), *c, r.clone()))).collect();
+    let rep = report::Report::build(&rows, &a.methods, &skips, a.resamples);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    rep.write(&a.out, &rows, wall, &std::env::args().collect::<Vec<_>>().join(" "), a.future_bias, &skip_reasons)?;
+    println!("{}", rep.markdown());
+    eprintln!("wrote {}/summary.json, tables.md, episodes.csv, meta.json in {wall:.1} s", a.out.display());
+    Ok(())
+}

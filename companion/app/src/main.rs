@@ -1,0 +1,43 @@
+//! `companion` — the FAFP companion-computer application.
+//!
+//! Subcommands: `scene` (export one benchmark episode as JSON), `bench` (the fixed ID/OOD benchmark),
+//! `plot` (top-view figure of one episode). The binary owns all I/O; planning lives in `fafp-core`.
+mod bench;
+mod clock;
+mod missions;
+mod plot;
+mod registry;
+mod report;
+mod scene_cmd;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "companion", version, about = "FAFP companion: future-aware flow planning for safe UAV target following", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Export one benchmark episode (obstacles, target track, UAV start, surface cloud) as JSON.
+    Scene(scene_cmd::SceneArgs),
+    /// Run the fixed ID/OOD benchmark and write summary.json, tables.md, episodes.csv.
+    Bench(bench::BenchArgs),
+    /// Draw a top view of one episode with each method's executed path (PNG).
+    Plot(plot::PlotArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let res = match cli.cmd {
+        Cmd::Scene(a) => scene_cmd::run(a),
+        Cmd::Bench(a) => bench::run(a),
+        Cmd::Plot(a) => plot::run(a),
+    };
+    if let Err(e) = res {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,424 @@
+//! Mission files: strict TOML (`deny_unknown_fields`), explicit defaults, validation that names the field.
+//!
+//! One mission = one benchmark group (e.g. `id_forest_medium`): how its obstacles, target and UAV are
+//! generated, and the rollout protocol. Every number is documented in mission_configs/README.md.
+use crate::error::{CoreError, Result};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mission {
+    /// Group name, e.g. `id_forest_medium`.
+    pub name: String,
+    /// `id` or `ood`.
+    pub split: Split,
+    /// Effective episodes in this group (after skips).
+    #[serde(default = "d_episodes")]
+    pub episodes: usize,
+    /// Episode seed (the paper's 123).
+    #[serde(default = "d_episode_seed")]
+    pub episode_seed: u64,
+    /// Noise seed (the paper's 0): obstacle sub-sampling ties and flow-sampler noise.
+    #[serde(default)]
+    pub noise_seed: u64,
+    /// Candidates tried before the group is declared unbuildable.
+    #[serde(default = "d_max_candidates")]
+    pub max_candidates: usize,
+    pub arena: Arena,
+    pub obstacles: Obstacles,
+    pub target: Target,
+    pub uav: Uav,
+    #[serde(default)]
+    pub rollout: Rollout,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Id,
+    Ood,
+}
+
+impl Split {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Split::Id => "id",
+            Split::Ood => "ood",
+        }
+    }
+}
+
+/// The arena: x along the route, y across it. Its length follows from the target speed and the
+/// episode duration so that a faster target gets a longer forest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Arena {
+    /// Width across the route (m).
+    pub width: f32,
+    /// Extra forest beyond the route ends (m).
+    #[serde(default = "d_margin")]
+    pub margin: f32,
+    /// Grid resolution of the target-route search (m).
+    #[serde(default = "d_grid")]
+    pub grid: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Layout {
+    /// Uniform random positions with a minimum spacing (ID forests).
+    Uniform,
+    /// Gaussian clusters of obstacles with open space between them.
+    Clustered,
+    /// Rows across the route with occasional gaps.
+    Rows,
+    /// Dense field with a few narrow gaps/lanes.
+    Gap,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeMix {
+    #[serde(default)]
+    pub cylinder: f64,
+    #[serde(default, rename = "box")]
+    pub box_: f64,
+    #[serde(default)]
+    pub wall: f64,
+    #[serde(default)]
+    pub sphere: f64,
+    #[serde(default)]
+    pub blob: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacles {
+    /// Layouts drawn per episode (uniformly among those listed).
+    pub layouts: Vec<Layout>,
+    /// Obstacles per square metre of arena.
+    pub density: f32,
+    /// Minimum centre-to-centre footprint gap (surface to surface), m.
+    #[serde(default = "d_min_gap")]
+    pub min_gap: f32,
+    /// Relative weights of the primitive kinds.
+    pub shapes: ShapeMix,
+    /// Tree/pole radius range (m).
+    #[serde(default = "d_cyl_radius")]
+    pub cylinder_radius: [f32; 2],
+    /// Obstacle height range (m) for cylinders, boxes and walls.
+    #[serde(default = "d_height")]
+    pub height: [f32; 2],
+    /// Box half-size range (m).
+    #[serde(default = "d_box_half")]
+    pub box_half: [f32; 2],
+    /// Wall length range (m) and thickness (m).
+    #[serde(default = "d_wall_length")]
+    pub wall_length: [f32; 2],
+    #[serde(default = "d_wall_thickness")]
+    pub wall_thickness: f32,
+    /// Sphere / blob-lobe radius range (m).
+    #[serde(default = "d_sphere_radius")]
+    pub sphere_radius: [f32; 2],
+    /// Surface-cloud sample spacing (m).
+    #[serde(default = "d_surface_step")]
+    pub surface_step: f32,
+    /// Surface cloud is sampled up to this height (m).
+    #[serde(default = "d_surface_top")]
+    pub surface_top: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// Nominal target speed range (m/s), drawn per episode.
+    pub speed: [f32; 2],
+    /// Target altitude (m); the UAV flies at the same altitude.
+    #[serde(default = "d_altitude")]
+    pub altitude: f32,
+    /// Minimum clearance from the target path to any obstacle surface (m).
+    #[serde(default = "d_target_clearance")]
+    pub clearance: f32,
+    /// Route waypoint spacing along x (m) and lateral spread (fraction of half-width).
+    #[serde(default = "d_leg")]
+    pub leg_length: f32,
+    #[serde(default = "d_lateral")]
+    pub lateral_spread: f32,
+    /// Lateral-acceleration limit used to slow down in turns (m/s²).
+    #[serde(default = "d_lat_acc")]
+    pub max_lateral_accel: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Uav {
+    /// Hard-collision radius of the UAV (m).
+    #[serde(default = "d_uav_radius")]
+    pub radius: f32,
+    /// Start distance behind the target along its path (m).
+    #[serde(default = "d_start_behind")]
+    pub start_behind: f32,
+    /// Speed and acceleration limits the planners respect (m/s, m/s²).
+    pub max_speed: f32,
+    #[serde(default = "d_max_accel")]
+    pub max_accel: f32,
+    /// Allowed altitude band (m).
+    #[serde(default = "d_alt_band")]
+    pub altitude_band: [f32; 2],
+}
+
+/// The paper's rollout protocol (Appendix "Rollout Protocol"); defaults are the paper's values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rollout {
+    #[serde(default = "d_horizon")]
+    pub horizon: usize,
+    #[serde(default = "d_dt")]
+    pub dt: f32,
+    #[serde(default = "d_history")]
+    pub history: usize,
+    #[serde(default = "d_k_exec")]
+    pub k_exec: usize,
+    #[serde(default = "d_r_obs")]
+    pub r_obs: f32,
+    #[serde(default = "d_m_obs")]
+    pub obs_samples: usize,
+    #[serde(default = "d_replans")]
+    pub max_replans: usize,
+    /// Tracking tolerance r for STT@r / STR@r (m).
+    #[serde(default = "d_track_tol")]
+    pub track_tolerance: f32,
+    /// Dense collision-check spacing along executed motion (m).
+    #[serde(default = "d_check_step")]
+    pub check_step: f32,
+    /// Target-future hypotheses K.
+    #[serde(default = "d_k_fut")]
+    pub futures: usize,
+}
+
+impl Default for Rollout {
+    fn default() -> Self {
+        Rollout {
+            horizon: d_horizon(),
+            dt: d_dt(),
+            history: d_history(),
+            k_exec: d_k_exec(),
+            r_obs: d_r_obs(),
+            obs_samples: d_m_obs(),
+            max_replans: d_replans(),
+            track_tolerance: d_track_tol(),
+            check_step: d_check_step(),
+            futures: d_k_fut(),
+        }
+    }
+}
+
+impl Rollout {
+    /// Episode duration in seconds (replans × K_exec × Δt).
+    pub fn duration(&self) -> f32 {
+        (self.max_replans * self.k_exec) as f32 * self.dt
+    }
+}
+
+fn d_episodes() -> usize { 50 }
+fn d_episode_seed() -> u64 { 123 }
+fn d_max_candidates() -> usize { 200 }
+fn d_margin() -> f32 { 15.0 }
+fn d_grid() -> f32 { 0.25 }
+fn d_min_gap() -> f32 { 0.6 }
+fn d_cyl_radius() -> [f32; 2] { [0.2, 0.5] }
+fn d_height() -> [f32; 2] { [6.0, 12.0] }
+fn d_box_half() -> [f32; 2] { [0.3, 1.0] }
+fn d_wall_length() -> [f32; 2] { [3.0, 8.0] }
+fn d_wall_thickness() -> f32 { 0.3 }
+fn d_sphere_radius() -> [f32; 2] { [0.4, 1.0] }
+fn d_surface_step() -> f32 { 0.2 }
+fn d_surface_top() -> f32 { 6.0 }
+fn d_altitude() -> f32 { 2.5 }
+fn d_target_clearance() -> f32 { 0.9 }
+fn d_leg() -> f32 { 18.0 }
+fn d_lateral() -> f32 { 0.6 }
+fn d_lat_acc() -> f32 { 2.0 }
+fn d_uav_radius() -> f32 { 0.25 }
+fn d_start_behind() -> f32 { 4.0 }
+fn d_max_accel() -> f32 { 5.0 }
+fn d_alt_band() -> [f32; 2] { [1.0, 6.0] }
+fn d_horizon() -> usize { 64 }
+fn d_dt() -> f32 { 0.2 }
+fn d_history() -> usize { 16 }
+fn d_k_exec() -> usize { 4 }
+fn d_r_obs() -> f32 { 8.0 }
+fn d_m_obs() -> usize { 256 }
+fn d_replans() -> usize { 25 }
+fn d_track_tol() -> f32 { 8.0 }
+fn d_check_step() -> f32 { 0.05 }
+fn d_k_fut() -> usize { 4 }
+
+fn field_err(field: &str, reason: impl Into<String>) -> CoreError {
+    CoreError::MissionField { field: field.to_string(), reason: reason.into() }
+}
+
+fn positive(field: &str, v: f32) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(field_err(field, format!("must be a finite number > 0, got {v}")))
+    }
+}
+
+fn non_negative(field: &str, v: f32) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(field_err(field, format!("must be a finite number >= 0, got {v}")))
+    }
+}
+
+fn range(field: &str, r: [f32; 2]) -> Result<()> {
+    if r.iter().all(|x| x.is_finite() && *x > 0.0) && r[0] <= r[1] {
+        Ok(())
+    } else {
+        Err(field_err(field, format!("must be [lo, hi] with 0 < lo <= hi, got {r:?}")))
+    }
+}
+
+fn count(field: &str, v: usize) -> Result<()> {
+    if v > 0 {
+        Ok(())
+    } else {
+        Err(field_err(field, "must be >= 1, got 0"))
+    }
+}
+
+impl Mission {
+    /// Parse and validate a mission from TOML text.
+    pub fn from_toml(text: &str) -> Result<Mission> {
+        let m: Mission = toml::from_str(text).map_err(|e| CoreError::MissionParse(e.to_string()))?;
+        m.validate()?;
+        Ok(m)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.name.trim().is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(field_err("name", "must be non-empty ASCII letters, digits, '_' or '-'"));
+        }
+        count("episodes", self.episodes)?;
+        if self.max_candidates < self.episodes {
+            return Err(field_err("max_candidates", "must be >= episodes"));
+        }
+        positive("arena.width", self.arena.width)?;
+        non_negative("arena.margin", self.arena.margin)?;
+        positive("arena.grid", self.arena.grid)?;
+        if self.arena.grid > 1.0 {
+            return Err(field_err("arena.grid", "must be <= 1.0 m"));
+        }
+        let o = &self.obstacles;
+        if o.layouts.is_empty() {
+            return Err(field_err("obstacles.layouts", "must list at least one layout"));
+        }
+        non_negative("obstacles.density", o.density)?;
+        if o.density > 1.0 {
+            return Err(field_err("obstacles.density", format!("{} obstacles/m² is not a flyable scene (max 1.0)", o.density)));
+        }
+        non_negative("obstacles.min_gap", o.min_gap)?;
+        let w = [o.shapes.cylinder, o.shapes.box_, o.shapes.wall, o.shapes.sphere, o.shapes.blob];
+        if w.iter().any(|x| !x.is_finite() || *x < 0.0) || w.iter().sum::<f64>() <= 0.0 {
+            return Err(field_err("obstacles.shapes", "weights must be >= 0 with a positive sum"));
+        }
+        range("obstacles.cylinder_radius", o.cylinder_radius)?;
+        range("obstacles.height", o.height)?;
+        range("obstacles.box_half", o.box_half)?;
+        range("obstacles.wall_length", o.wall_length)?;
+        positive("obstacles.wall_thickness", o.wall_thickness)?;
+        range("obstacles.sphere_radius", o.sphere_radius)?;
+        positive("obstacles.surface_step", o.surface_step)?;
+        if o.surface_step < 0.05 {
+            return Err(field_err("obstacles.surface_step", "must be >= 0.05 m"));
+        }
+        positive("obstacles.surface_top", o.surface_top)?;
+        let t = &self.target;
+        range("target.speed", t.speed)?;
+        positive("target.altitude", t.altitude)?;
+        non_negative("target.clearance", t.clearance)?;
+        positive("target.leg_length", t.leg_length)?;
+        non_negative("target.lateral_spread", t.lateral_spread)?;
+        if t.lateral_spread > 1.0 {
+            return Err(field_err("target.lateral_spread", "must be <= 1.0 (fraction of the half-width)"));
+        }
+        positive("target.max_lateral_accel", t.max_lateral_accel)?;
+        let u = &self.uav;
+        positive("uav.radius", u.radius)?;
+        non_negative("uav.start_behind", u.start_behind)?;
+        positive("uav.max_speed", u.max_speed)?;
+        positive("uav.max_accel", u.max_accel)?;
+        if !(u.altitude_band[0].is_finite() && u.altitude_band[1].is_finite() && u.altitude_band[0] < u.altitude_band[1]) {
+            return Err(field_err("uav.altitude_band", "must be [lo, hi] with lo < hi"));
+        }
+        if t.altitude < u.altitude_band[0] || t.altitude > u.altitude_band[1] {
+            return Err(field_err("target.altitude", "must lie inside uav.altitude_band"));
+        }
+        let r = &self.rollout;
+        count("rollout.horizon", r.horizon)?;
+        positive("rollout.dt", r.dt)?;
+        count("rollout.history", r.history)?;
+        count("rollout.k_exec", r.k_exec)?;
+        if r.k_exec > r.horizon {
+            return Err(field_err("rollout.k_exec", "must be <= rollout.horizon"));
+        }
+        positive("rollout.r_obs", r.r_obs)?;
+        count("rollout.obs_samples", r.obs_samples)?;
+        count("rollout.max_replans", r.max_replans)?;
+        positive("rollout.track_tolerance", r.track_tolerance)?;
+        positive("rollout.check_step", r.check_step)?;
+        count("rollout.futures", r.futures)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub const MIN: &str = r#"
+name = "t"
+split = "id"
+[arena]
+width = 30.0
+[obstacles]
+layouts = ["uniform"]
+density = 0.05
+shapes = { cylinder = 1.0 }
+[target]
+speed = [1.5, 2.5]
+[uav]
+max_speed = 4.0
+"#;
+
+    #[test]
+    fn minimal_mission_gets_paper_defaults() {
+        let m = Mission::from_toml(MIN).unwrap();
+        assert_eq!((m.rollout.horizon, m.rollout.history, m.rollout.k_exec), (64, 16, 4));
+        assert_eq!((m.rollout.obs_samples, m.rollout.max_replans, m.episode_seed), (256, 25, 123));
+        assert!((m.rollout.duration() - 20.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn typo_key_is_refused_with_its_name() {
+        let text = MIN.replace("density = 0.05", "densty = 0.05");
+        let err = Mission::from_toml(&text).unwrap_err().to_string();
+        assert!(err.contains("densty"), "{err}");
+        let text = MIN.replace("[uav]", "[uav]\nmax_sped = 3.0");
+        let err = Mission::from_toml(&text).unwrap_err().to_string();
+        assert!(err.contains("max_sped"), "{err}");
+    }
+
+    #[test]
+    fn impossible_values_name_the_field() {
+        let err = Mission::from_toml(&MIN.replace("density = 0.05", "density = -0.1")).unwrap_err().to_string();
+        assert!(err.contains("obstacles.density"), "{err}");
+        let err = Mission::from_toml(&format!("{MIN}[rollout]\nhorizon = 0\n")).unwrap_err().to_string();
+        assert!(err.contains("rollout.horizon"), "{err}");
+        let err = Mission::from_toml(&MIN.replace("speed = [1.5, 2.5]", "speed = [2.5, 1.5]")).unwrap_err().to_string();
+        assert!(err.contains("target.speed"), "{err}");
+    }
+}

@@ -1,0 +1,129 @@
+//! Fit vertical cylinders to local obstacle points (the geometry Future-MPC plans against).
+//!
+//! Points are binned on a 0.5 m horizontal grid and grouped into 8-connected components. A compact
+//! component (≤ 1.4 m across) becomes one covering cylinder; an elongated one (walls, merged rows)
+//! is cut into 1 m tiles, each covered by its own cylinder. Covering radii over-approximate the true
+//! surface, which is the conservative side for clearance.
+use crate::Vec3;
+use std::collections::HashMap;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cylinder {
+    pub cx: f32,
+    pub cy: f32,
+    pub r: f32,
+    /// Vertical extent; `z0 = -inf` for obstacles standing on the ground.
+    pub z0: f32,
+    pub z1: f32,
+}
+
+impl Cylinder {
+    /// Distance from `p` to the cylinder surface (0 inside).
+    pub fn distance(&self, p: &Vec3) -> f32 {
+        let rho = ((p.x - self.cx).powi(2) + (p.y - self.cy).powi(2)).sqrt();
+        let dr = (rho - self.r).max(0.0);
+        let dz = (self.z0 - p.z).max(p.z - self.z1).max(0.0);
+        (dr * dr + dz * dz).sqrt()
+    }
+}
+
+fn cover(points: &[Vec3], ground_z: f32) -> Cylinder {
+    let n = points.len() as f32;
+    let (cx, cy) = (points.iter().map(|p| p.x).sum::<f32>() / n, points.iter().map(|p| p.y).sum::<f32>() / n);
+    let r = points.iter().map(|p| ((p.x - cx).powi(2) + (p.y - cy).powi(2)).sqrt()).fold(0.0, f32::max).max(0.1);
+    let z0 = points.iter().map(|p| p.z).fold(f32::INFINITY, f32::min) - 0.3;
+    let z1 = points.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max) + 0.3;
+    Cylinder { cx, cy, r, z0: if z0 < ground_z + 0.5 { f32::NEG_INFINITY } else { z0 }, z1 }
+}
+
+/// Cylinders covering `points`; `ground_z` is the ground height in the points' frame.
+pub fn fit_cylinders(points: &[Vec3], ground_z: f32) -> Vec<Cylinder> {
+    const CELL: f32 = 0.5;
+    let key = |p: &Vec3| ((p.x / CELL).floor() as i32, (p.y / CELL).floor() as i32);
+    let mut cells: HashMap<(i32, i32), Vec<usize>> = HashMap::new();
+    for (i, p) in points.iter().enumerate() {
+        cells.entry(key(p)).or_default().push(i);
+    }
+    // Deterministic component order: sort cell keys.
+    let mut keys: Vec<(i32, i32)> = cells.keys().copied().collect();
+    keys.sort_unstable();
+    let mut seen: HashMap<(i32, i32), bool> = HashMap::new();
+    let mut out = vec![];
+    for k in keys {
+        if seen.contains_key(&k) {
+            continue;
+        }
+        let mut stack = vec![k];
+        seen.insert(k, true);
+        let mut comp: Vec<usize> = vec![];
+        while let Some(c) = stack.pop() {
+            comp.extend(&cells[&c]);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let nb = (c.0 + dx, c.1 + dy);
+                    if cells.contains_key(&nb) && !seen.contains_key(&nb) {
+                        seen.insert(nb, true);
+                        stack.push(nb);
+                    }
+                }
+            }
+        }
+        comp.sort_unstable();
+        let pts: Vec<Vec3> = comp.iter().map(|&i| points[i]).collect();
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for p in &pts {
+            lo = [lo[0].min(p.x), lo[1].min(p.y)];
+            hi = [hi[0].max(p.x), hi[1].max(p.y)];
+        }
+        if (hi[0] - lo[0]).hypot(hi[1] - lo[1]) <= 1.4 {
+            out.push(cover(&pts, ground_z));
+        } else {
+            let mut tiles: HashMap<(i32, i32), Vec<Vec3>> = HashMap::new();
+            for p in &pts {
+                tiles.entry((p.x.floor() as i32, p.y.floor() as i32)).or_default().push(*p);
+            }
+            let mut tk: Vec<_> = tiles.keys().copied().collect();
+            tk.sort_unstable();
+            out.extend(tk.iter().map(|t| cover(&tiles[t], ground_z)));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_tree_one_cylinder() {
+        let pts: Vec<Vec3> = (0..24).map(|i| {
+            let a = i as f32 * 0.5;
+            Vec3::new(3.0 + 0.4 * a.cos(), -1.0 + 0.4 * a.sin(), (i % 6) as f32 - 2.0)
+        }).collect();
+        let c = fit_cylinders(&pts, -2.5);
+        assert_eq!(c.len(), 1);
+        assert!((c[0].cx - 3.0).abs() < 0.1 && (c[0].cy + 1.0).abs() < 0.1);
+        assert!(c[0].r >= 0.39 && c[0].r < 0.5);
+        assert_eq!(c[0].z0, f32::NEG_INFINITY);
+        // covers every point
+        assert!(pts.iter().all(|p| c[0].distance(p) == 0.0));
+    }
+
+    #[test]
+    fn a_wall_becomes_tiles_that_cover_it() {
+        let pts: Vec<Vec3> = (0..60).map(|i| Vec3::new(i as f32 * 0.1, 2.0, 0.0)).collect();
+        let c = fit_cylinders(&pts, -3.0);
+        assert!(c.len() >= 5, "{}", c.len());
+        for p in &pts {
+            assert!(c.iter().any(|cy| cy.distance(p) == 0.0));
+        }
+    }
+
+    #[test]
+    fn floating_blob_keeps_its_bottom() {
+        let pts = vec![Vec3::new(0.0, 0.0, 3.0), Vec3::new(0.3, 0.0, 3.5)];
+        let c = fit_cylinders(&pts, -2.5);
+        assert!(c[0].z0 > 2.0);
+        assert!(c[0].distance(&Vec3::new(0.1, 0.0, 0.0)) > 2.0);
+    }
+}

@@ -1,0 +1,260 @@
+//! The paper's receding-horizon rollout protocol (Appendix "Rollout Protocol").
+//!
+//! Each replan: target history (L samples at Δt), ego frame facing the target, ego-frame obstacle
+//! points (R_obs, M), predictor futures (K × H), planner → H waypoints; the first K_exec are executed
+//! exactly (a kinematic UAV, as in the paper's benchmark), checked densely for hard collision against
+//! the true geometry, and the loop repeats up to `max_replans` times. Clock injected: the core never
+//! reads time itself.
+use crate::ego::EgoFrame;
+use crate::error::{CoreError, Result};
+use crate::geometry::ObstacleField;
+use crate::mission::Mission;
+use crate::perception::{local_obstacles, PointIndex};
+use crate::scene::Scene;
+use crate::Vec3;
+
+/// UAV kinematic state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UavState {
+    pub position: Vec3,
+    pub velocity: Vec3,
+    pub acceleration: Vec3,
+}
+
+/// K target-future hypotheses over H steps with confidence logits (ego frame unless stated).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TargetFutures {
+    pub hypotheses: Vec<Vec<Vec3>>,
+    pub logits: Vec<f32>,
+}
+
+impl TargetFutures {
+    /// Index of the most confident hypothesis.
+    pub fn best(&self) -> usize {
+        self.logits.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i).unwrap_or(0)
+    }
+
+    /// Softmax of the logits.
+    pub fn probabilities(&self) -> Vec<f32> {
+        let m = self.logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let e: Vec<f32> = self.logits.iter().map(|l| (l - m).exp()).collect();
+        let s: f32 = e.iter().sum();
+        e.iter().map(|x| x / s).collect()
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.logits.iter().all(|x| x.is_finite()) && self.hypotheses.iter().flatten().all(|p| p.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// Limits every planner respects; altitudes in the ego frame (z relative to the UAV).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    pub max_speed: f32,
+    pub max_accel: f32,
+    pub z_min: f32,
+    pub z_max: f32,
+    /// Desired flight altitude, ego z.
+    pub altitude: f32,
+}
+
+/// What a planner sees at one replan. All vectors in the ego frame.
+pub struct PlannerInput<'a> {
+    pub frame: EgoFrame,
+    pub uav: UavState,
+    /// Target positions, oldest → newest (the last is the current target), spacing `dt`.
+    pub target_history: &'a [Vec3],
+    /// Local obstacle points (≤ M).
+    pub obstacles: &'a [Vec3],
+    pub futures: &'a TargetFutures,
+    pub dt: f32,
+    pub horizon: usize,
+    pub k_exec: usize,
+    pub limits: Limits,
+    pub replan_index: usize,
+    pub noise_seed: u64,
+}
+
+/// A trajectory planner: H ego-frame waypoints p_{t+1..t+H} at spacing Δt.
+pub trait Planner: Send {
+    fn name(&self) -> &str;
+    /// Called at the start of every episode (clears warm starts).
+    fn reset(&mut self) {}
+    fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>>;
+}
+
+/// What a predictor sees. All vectors in the ego frame.
+pub struct PredictorInput<'a> {
+    pub target_history: &'a [Vec3],
+    pub obstacles: &'a [Vec3],
+    pub uav: UavState,
+    pub dt: f32,
+    pub horizon: usize,
+    pub k: usize,
+}
+
+/// Target-motion predictor: K futures with logits.
+pub trait Predictor: Send + Sync {
+    fn name(&self) -> &str;
+    fn predict(&self, input: &PredictorInput) -> Result<TargetFutures>;
+}
+
+/// Monotonic seconds, injected by the caller.
+pub trait Clock {
+    fn now_secs(&self) -> f64;
+}
+
+/// A clock that never advances (for tests and deterministic golden runs).
+pub struct FrozenClock;
+impl Clock for FrozenClock {
+    fn now_secs(&self) -> f64 {
+        0.0
+    }
+}
+
+/// Options that perturb the protocol for stress tests; defaults are the paper's protocol.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RolloutOptions {
+    /// Spatial bias (m) added to every predicted future point along the ego +y axis
+    /// (the paper's "8 m biased predictor" stress test).
+    pub future_bias: f32,
+    /// Keep every replan's world-frame plan in the result (for figures).
+    pub record_plans: bool,
+}
+
+/// Executed episode.
+#[derive(Clone, Debug, Default)]
+pub struct EpisodeResult {
+    /// UAV start, then executed states p_1..p_T (world frame).
+    pub start: Vec3,
+    pub states: Vec<Vec3>,
+    /// Target position at each executed state's time.
+    pub target: Vec<Vec3>,
+    /// Dense hard-collision indicator h_t of the motion into each executed state.
+    pub collisions: Vec<bool>,
+    /// Wall seconds per replan (predictor + planner).
+    pub replan_seconds: Vec<f64>,
+    /// Replans whose plan was rejected (wrong length, non-finite, planner error).
+    pub planner_failures: usize,
+    pub first_failure: Option<String>,
+    /// World-frame plans, when recorded.
+    pub plans: Vec<Vec<Vec3>>,
+}
+
+/// Check a plan: exactly `horizon` finite waypoints.
+pub fn validate_plan(plan: &[Vec3], horizon: usize) -> Result<()> {
+    if plan.len() != horizon {
+        return Err(CoreError::InvalidPlan(format!("{} waypoints, expected {horizon}", plan.len())));
+    }
+    if let Some(i) = plan.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+        return Err(CoreError::InvalidPlan(format!("waypoint {i} is not finite")));
+    }
+    Ok(())
+}
+
+/// Scene-derived structures reused across all replans (and across methods) of one episode.
+pub struct EpisodeContext<'s> {
+    pub scene: &'s Scene,
+    pub field: ObstacleField,
+    pub cloud: PointIndex,
+}
+
+impl<'s> EpisodeContext<'s> {
+    pub fn new(scene: &'s Scene) -> Self {
+        EpisodeContext { scene, field: ObstacleField::new(&scene.obstacles), cloud: PointIndex::new(&scene.surface_points) }
+    }
+}
+
+/// Run one episode of the protocol.
+pub fn run_episode(
+    ctx: &EpisodeContext,
+    mission: &Mission,
+    planner: &mut dyn Planner,
+    predictor: &dyn Predictor,
+    clock: &dyn Clock,
+    opts: RolloutOptions,
+) -> EpisodeResult {
+    let scene = ctx.scene;
+    let r = &mission.rollout;
+    let track = &scene.target;
+    let mut uav = UavState { position: Vec3::from(scene.uav_start.position), velocity: Vec3::from(scene.uav_start.velocity), acceleration: Vec3::zeros() };
+    let mut yaw = scene.uav_start.yaw;
+    let mut res = EpisodeResult { start: uav.position, ..Default::default() };
+    planner.reset();
+    let mut fallback: Vec<Vec3> = vec![];
+    for replan in 0..r.max_replans {
+        let t = (replan * r.k_exec) as f32 * r.dt;
+        let i_now = track.index_at(t);
+        let target_now = track.pos(i_now);
+        let frame = EgoFrame::facing(uav.position, target_now, yaw);
+        yaw = frame.yaw;
+        let history: Vec<Vec3> = (0..r.history).map(|k| frame.point_to_ego(&track.pos((i_now + k + 1).saturating_sub(r.history)))).collect();
+        let obstacles = local_obstacles(&ctx.cloud, &frame, r.r_obs, r.obs_samples);
+        let uav_ego = UavState { position: Vec3::zeros(), velocity: frame.vec_to_ego(&uav.velocity), acceleration: frame.vec_to_ego(&uav.acceleration) };
+        let limits = Limits {
+            max_speed: mission.uav.max_speed,
+            max_accel: mission.uav.max_accel,
+            z_min: mission.uav.altitude_band[0] - uav.position.z,
+            z_max: mission.uav.altitude_band[1] - uav.position.z,
+            altitude: mission.target.altitude - uav.position.z,
+        };
+        let started = clock.now_secs();
+        let pin = PredictorInput { target_history: &history, obstacles: &obstacles, uav: uav_ego, dt: r.dt, horizon: r.horizon, k: r.futures };
+        let plan = predictor.predict(&pin).and_then(|mut futures| {
+            if opts.future_bias != 0.0 {
+                for h in &mut futures.hypotheses {
+                    for p in h.iter_mut() {
+                        p.y += opts.future_bias;
+                    }
+                }
+            }
+            let input = PlannerInput {
+                frame,
+                uav: uav_ego,
+                target_history: &history,
+                obstacles: &obstacles,
+                futures: &futures,
+                dt: r.dt,
+                horizon: r.horizon,
+                k_exec: r.k_exec,
+                limits,
+                replan_index: replan,
+                noise_seed: mission.noise_seed,
+            };
+            let plan = planner.plan(&input)?;
+            validate_plan(&plan, r.horizon)?;
+            Ok(plan)
+        });
+        res.replan_seconds.push(clock.now_secs() - started);
+        let world: Vec<Vec3> = match plan {
+            Ok(p) => p.iter().map(|q| frame.point_to_world(q)).collect(),
+            Err(e) => {
+                // Safe behaviour: continue the last valid plan, else hold position.
+                res.planner_failures += 1;
+                res.first_failure.get_or_insert_with(|| format!("replan {replan}: {e}"));
+                let mut f: Vec<Vec3> = fallback.iter().skip(r.k_exec).copied().collect();
+                f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
+                f
+            }
+        };
+        let mut prev = uav.position;
+        let mut prev_v = uav.velocity;
+        for (k, q) in world.iter().take(r.k_exec).enumerate() {
+            res.collisions.push(ctx.field.segment_collides(&prev, q, scene.uav_radius, r.check_step));
+            res.states.push(*q);
+            let tk = t + (k + 1) as f32 * r.dt;
+            res.target.push(track.pos(track.index_at(tk)));
+            let v = (q - prev) / r.dt;
+            uav.acceleration = (v - prev_v) / r.dt;
+            prev_v = v;
+            prev = *q;
+        }
+        uav.position = prev;
+        uav.velocity = prev_v;
+        if opts.record_plans {
+            res.plans.push(world.clone());
+        }
+        fallback = world;
+    }
+    res
+}

@@ -1,0 +1,334 @@
+//! Target route generation: a clearance-weighted A* through the obstacle field, smoothed and
+//! time-parameterised with turn slow-downs. A route that cannot be found or smoothed within the
+//! clearance is a *skip* of that generator candidate (the paper skips one such case).
+use crate::error::{CoreError, Result};
+use crate::geometry::ObstacleField;
+use crate::rng::Rng;
+use crate::Vec3;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// 2-D clearance grid at the target altitude.
+pub struct ClearanceGrid {
+    pub origin: [f32; 2],
+    pub res: f32,
+    pub nx: usize,
+    pub ny: usize,
+    pub clr: Vec<f32>,
+}
+
+/// Clearances are searched this far (m); larger values read as this cap.
+const CLR_CAP: f32 = 3.0;
+
+impl ClearanceGrid {
+    pub fn new(field: &ObstacleField, lo: [f32; 2], hi: [f32; 2], res: f32, z: f32) -> Self {
+        let nx = ((hi[0] - lo[0]) / res).ceil() as usize + 1;
+        let ny = ((hi[1] - lo[1]) / res).ceil() as usize + 1;
+        let mut clr = vec![0.0; nx * ny];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let p = Vec3::new(lo[0] + ix as f32 * res, lo[1] + iy as f32 * res, z);
+                clr[iy * nx + ix] = field.distance(&p, CLR_CAP);
+            }
+        }
+        ClearanceGrid { origin: lo, res, nx, ny, clr }
+    }
+
+    fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        let ix = ((x - self.origin[0]) / self.res).round();
+        let iy = ((y - self.origin[1]) / self.res).round();
+        if ix < 0.0 || iy < 0.0 || ix as usize >= self.nx || iy as usize >= self.ny {
+            None
+        } else {
+            Some((ix as usize, iy as usize))
+        }
+    }
+
+    fn pos(&self, ix: usize, iy: usize) -> [f32; 2] {
+        [self.origin[0] + ix as f32 * self.res, self.origin[1] + iy as f32 * self.res]
+    }
+}
+
+#[derive(PartialEq)]
+struct Node(f32, usize);
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
+
+/// A* from `a` to `b` over cells with clearance >= `min_clr`; the step cost grows as clearance
+/// falls below `comfort` so routes prefer open corridors without hugging the centre of every gap.
+fn astar(g: &ClearanceGrid, a: [f32; 2], b: [f32; 2], min_clr: f32, comfort: f32) -> Option<Vec<[f32; 2]>> {
+    let (sx, sy) = g.cell_of(a[0], a[1])?;
+    let (gx, gy) = g.cell_of(b[0], b[1])?;
+    let idx = |x: usize, y: usize| y * g.nx + x;
+    let (s, goal) = (idx(sx, sy), idx(gx, gy));
+    if g.clr[s] < min_clr || g.clr[goal] < min_clr {
+        return None;
+    }
+    let n = g.nx * g.ny;
+    let mut cost = vec![f32::INFINITY; n];
+    let mut prev = vec![usize::MAX; n];
+    let mut heap = BinaryHeap::new();
+    let h = |i: usize| {
+        let (x, y) = (i % g.nx, i / g.nx);
+        (((x as f32 - gx as f32).powi(2) + (y as f32 - gy as f32).powi(2)).sqrt()) * g.res
+    };
+    cost[s] = 0.0;
+    heap.push(Node(h(s), s));
+    const NB: [(i32, i32, f32); 8] = [
+        (1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0),
+        (1, 1, std::f32::consts::SQRT_2), (1, -1, std::f32::consts::SQRT_2),
+        (-1, 1, std::f32::consts::SQRT_2), (-1, -1, std::f32::consts::SQRT_2),
+    ];
+    while let Some(Node(_, i)) = heap.pop() {
+        if i == goal {
+            let mut path = vec![];
+            let mut c = i;
+            while c != usize::MAX {
+                path.push(g.pos(c % g.nx, c / g.nx));
+                c = prev[c];
+            }
+            path.reverse();
+            return Some(path);
+        }
+        let (x, y) = ((i % g.nx) as i32, (i / g.nx) as i32);
+        for (dx, dy, l) in NB {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx as usize >= g.nx || ny as usize >= g.ny {
+                continue;
+            }
+            let j = idx(nx as usize, ny as usize);
+            let c = g.clr[j];
+            if c < min_clr {
+                continue;
+            }
+            let penalty = 1.0 + 3.0 * ((comfort - c).max(0.0) / comfort);
+            let nc = cost[i] + l * g.res * penalty;
+            if nc < cost[j] {
+                cost[j] = nc;
+                prev[j] = i;
+                heap.push(Node(nc + h(j), j));
+            }
+        }
+    }
+    None
+}
+
+/// Resample a polyline at uniform arc-length spacing `ds`.
+pub fn resample(pts: &[[f32; 2]], ds: f32) -> Vec<[f32; 2]> {
+    if pts.len() < 2 {
+        return pts.to_vec();
+    }
+    let mut out = vec![pts[0]];
+    let mut carry = 0.0f32;
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let seg = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if seg <= 1e-9 {
+            continue;
+        }
+        let mut s = ds - carry;
+        while s <= seg {
+            let u = s / seg;
+            out.push([a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u]);
+            s += ds;
+        }
+        carry = seg - (s - ds);
+    }
+    let last = *pts.last().unwrap_or(&pts[0]);
+    if out.last().map(|p| (p[0] - last[0]).abs() + (p[1] - last[1]).abs() > 1e-4).unwrap_or(true) {
+        out.push(last);
+    }
+    out
+}
+
+fn clearance_at(field: &ObstacleField, p: [f32; 2], z: f32) -> f32 {
+    field.distance(&Vec3::new(p[0], p[1], z), CLR_CAP)
+}
+
+/// Laplacian smoothing with an obstacle push-back; endpoints fixed.
+fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
+    let n = pts.len();
+    if n < 3 {
+        return;
+    }
+    for it in 0..120 {
+        for i in 1..n - 1 {
+            let lap = [pts[i - 1][0] + pts[i + 1][0] - 2.0 * pts[i][0], pts[i - 1][1] + pts[i + 1][1] - 2.0 * pts[i][1]];
+            pts[i][0] += 0.3 * lap[0];
+            pts[i][1] += 0.3 * lap[1];
+        }
+        if it % 2 == 0 {
+            for p in pts.iter_mut().take(n - 1).skip(1) {
+                let c = clearance_at(field, *p, z);
+                if c < want {
+                    let e = 0.05;
+                    let gx = clearance_at(field, [p[0] + e, p[1]], z) - clearance_at(field, [p[0] - e, p[1]], z);
+                    let gy = clearance_at(field, [p[0], p[1] + e], z) - clearance_at(field, [p[0], p[1] - e], z);
+                    let gn = (gx * gx + gy * gy).sqrt();
+                    if gn > 1e-6 {
+                        let step = (want - c).min(0.1);
+                        p[0] += step * gx / gn;
+                        p[1] += step * gy / gn;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The cell with the largest clearance within `radius` of `p` (p itself when outside the grid).
+fn open_cell_near(grid: &ClearanceGrid, p: [f32; 2], radius: f32) -> [f32; 2] {
+    let Some((ix, iy)) = grid.cell_of(p[0], p[1]) else { return p };
+    let mut best = (grid.clr[iy * grid.nx + ix], p);
+    let r = (radius / grid.res) as i32;
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let (cx, cy) = (ix as i32 + dx, iy as i32 + dy);
+            if cx >= 0 && cy >= 0 && (cx as usize) < grid.nx && (cy as usize) < grid.ny && dx * dx + dy * dy <= r * r {
+                let c = grid.clr[cy as usize * grid.nx + cx as usize];
+                if c > best.0 {
+                    best = (c, grid.pos(cx as usize, cy as usize));
+                }
+            }
+        }
+    }
+    best.1
+}
+
+/// A time-parameterised target route.
+pub struct TimedRoute {
+    /// Positions sampled every `dt` starting at time `t_start` (relative to the path origin).
+    pub positions: Vec<Vec3>,
+    pub velocities: Vec<Vec3>,
+}
+
+pub struct RouteSpec {
+    pub start: [f32; 2],
+    pub end_x: f32,
+    pub half_width: f32,
+    pub leg_length: f32,
+    pub lateral_spread: f32,
+    pub clearance: f32,
+    pub altitude: f32,
+    pub speed: f32,
+    pub max_lateral_accel: f32,
+    pub dt: f32,
+    /// Samples needed from the path origin.
+    pub samples: usize,
+}
+
+/// Generate the target route: waypoints with random lateral offsets, A* legs, smoothing, clearance
+/// check, then a speed profile (nominal speed with a slow ±10 % variation, limited by lateral
+/// acceleration in turns and by 1 m/s² along the path).
+pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, rng: &mut Rng) -> Result<TimedRoute> {
+    let mut wps = vec![spec.start];
+    let mut x = spec.start[0];
+    while x < spec.end_x {
+        x = (x + spec.leg_length * rng.uniform_f32(0.8, 1.2)).min(spec.end_x);
+        let y = rng.uniform_f32(-1.0, 1.0) * spec.lateral_spread * spec.half_width;
+        wps.push([x, y]);
+    }
+    let comfort = spec.clearance + 1.2;
+    let mut path: Vec<[f32; 2]> = vec![];
+    // Blocked waypoints (and the start) move to the most open cell within 2 m.
+    for w in wps.iter_mut() {
+        *w = open_cell_near(grid, *w, 2.0);
+    }
+    for w in wps.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let a = path.last().copied().unwrap_or(a);
+        let leg = astar(grid, a, b, spec.clearance + 0.15, comfort)
+            .ok_or_else(|| CoreError::TargetPath(format!("no route between ({:.1},{:.1}) and ({:.1},{:.1})", a[0], a[1], b[0], b[1])))?;
+        path.extend(leg.into_iter().skip(if path.is_empty() { 0 } else { 1 }));
+    }
+    let mut pts = resample(&path, 0.5);
+    smooth(field, &mut pts, spec.altitude, spec.clearance + 0.3);
+    let fine = resample(&pts, 0.1);
+    if let Some(p) = fine.iter().find(|p| clearance_at(field, **p, spec.altitude) < spec.clearance) {
+        return Err(CoreError::TargetPath(format!("smoothed route too close to an obstacle near ({:.1},{:.1})", p[0], p[1])));
+    }
+    // Speed profile along `fine` (spacing 0.1 m).
+    let n = fine.len();
+    let ds = 0.1f32;
+    let phase = rng.uniform_f32(0.0, std::f32::consts::TAU);
+    let period = rng.uniform_f32(20.0, 40.0);
+    let mut v: Vec<f32> = (0..n)
+        .map(|i| {
+            let s = i as f32 * ds;
+            let nominal = spec.speed * (1.0 + 0.1 * (std::f32::consts::TAU * s / period + phase).sin());
+            let (a, b) = (fine[i.saturating_sub(5)], fine[(i + 5).min(n - 1)]);
+            let c = fine[i];
+            let h1 = (c[1] - a[1]).atan2(c[0] - a[0]);
+            let h2 = (b[1] - c[1]).atan2(b[0] - c[0]);
+            let mut dh = (h2 - h1).abs();
+            if dh > std::f32::consts::PI {
+                dh = std::f32::consts::TAU - dh;
+            }
+            let kappa = dh / (10.0 * ds);
+            if kappa > 1e-4 {
+                nominal.min((spec.max_lateral_accel / kappa).sqrt()).max(0.3 * spec.speed)
+            } else {
+                nominal
+            }
+        })
+        .collect();
+    let a_long = 1.0f32;
+    for i in 1..n {
+        v[i] = v[i].min((v[i - 1] * v[i - 1] + 2.0 * a_long * ds).sqrt());
+    }
+    for i in (0..n - 1).rev() {
+        v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * a_long * ds).sqrt());
+    }
+    // Arc-length → time, then sample at dt.
+    let mut t = vec![0.0f32; n];
+    for i in 1..n {
+        t[i] = t[i - 1] + 2.0 * ds / (v[i] + v[i - 1]);
+    }
+    let t_total = t[n - 1];
+    let needed = (spec.samples as f32 - 1.0) * spec.dt;
+    if t_total < needed {
+        return Err(CoreError::TargetPath(format!("route lasts {t_total:.1} s, episode needs {needed:.1} s")));
+    }
+    let mut positions = Vec::with_capacity(spec.samples);
+    let mut j = 0usize;
+    for k in 0..spec.samples {
+        let tk = k as f32 * spec.dt;
+        while j + 1 < n - 1 && t[j + 1] < tk {
+            j += 1;
+        }
+        let u = ((tk - t[j]) / (t[j + 1] - t[j]).max(1e-6)).clamp(0.0, 1.0);
+        let p = [fine[j][0] + (fine[j + 1][0] - fine[j][0]) * u, fine[j][1] + (fine[j + 1][1] - fine[j][1]) * u];
+        positions.push(Vec3::new(p[0], p[1], spec.altitude));
+    }
+    let velocities = (0..positions.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(positions.len() - 1));
+            (positions[b] - positions[a]) / ((b - a) as f32 * spec.dt)
+        })
+        .collect();
+    Ok(TimedRoute { positions, velocities })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resample_spacing() {
+        let r = resample(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 0.25);
+        assert_eq!(r.len(), 9);
+        for w in r.windows(2) {
+            let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+            assert!(d <= 0.2501, "{d}");
+        }
+    }
+}
