@@ -33,7 +33,8 @@ def _cylinders(o, d, cyl) -> np.ndarray:
     sq = np.sqrt(np.where(ok, disc, 0.0))
     a_safe = np.where(a > EPS, a, 1.0)
     t_side = _first_positive((-b - sq) / (2 * a_safe), (-b + sq) / (2 * a_safe))
-    z_hit = o[2] + dz * t_side
+    with np.errstate(invalid="ignore"):          # 0 * inf for horizontal rays that miss
+        z_hit = o[2] + dz * t_side
     t_side = np.where(ok & (z_hit >= z0) & (z_hit <= z1), t_side, np.inf)
     best = t_side
     dz_safe = np.where(np.abs(dz) > EPS, dz, 1.0)
@@ -87,10 +88,14 @@ def cast(scene, origin, directions, max_range: float) -> np.ndarray:
     d = np.asarray(directions, dtype=float)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     best = np.full(len(d), np.inf)
-    if scene.cylinders:
-        best = np.minimum(best, _cylinders(o, d, scene.cylinders))
-    if scene.boxes:
-        best = np.minimum(best, _boxes(o, d, scene.boxes))
-    if scene.spheres:
-        best = np.minimum(best, _spheres(o, d, scene.spheres))
+    # Only primitives that can be within range matter (forest scenes hold hundreds of trees).
+    cyl = [c for c in scene.cylinders if math.hypot(c.center[0] - o[0], c.center[1] - o[1]) <= max_range + c.radius]
+    boxes = [b for b in scene.boxes if np.linalg.norm(b.center - o) <= max_range + np.linalg.norm(b.half_extents)]
+    sph = [s for s in scene.spheres if np.linalg.norm(s.center - o) <= max_range + s.radius]
+    if cyl:
+        best = np.minimum(best, _cylinders(o, d, cyl))
+    if boxes:
+        best = np.minimum(best, _boxes(o, d, boxes))
+    if sph:
+        best = np.minimum(best, _spheres(o, d, sph))
     return np.where(best <= max_range, best, np.inf)

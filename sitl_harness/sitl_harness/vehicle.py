@@ -51,6 +51,7 @@ class QuadFDM:
         self.params = params or Params()
         self.af: Airframe = self.params.airframe
         self.dt = 1.0 / self.params.physics_rate_hz
+        jsbsim.FGJSBBase().debug_lvl = 0   # no start-up banner
         with _quiet_stdout():
             fdm = jsbsim.FGFDMExec(root_dir=None)
             fdm.set_debug_level(0)
@@ -124,5 +125,15 @@ def _quiet_stdout():
         try:
             yield
         finally:
+            _flush_c_stdio()               # C++ output is buffered: flush it while still redirected
             os.dup2(fd, 1)
             os.close(fd)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass

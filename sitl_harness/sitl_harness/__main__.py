@@ -1,0 +1,85 @@
+"""CLI: `python -m sitl_harness run ...` (scenario runner) and `python -m sitl_harness autopilot ...`
+(the PX4-compatible emulator on its own, e.g. to fly it with QGroundControl or MAVSDK)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .runner import COMPANION_CMD, SCENE_CMD, RunConfig, Runner
+
+
+def _run(a) -> int:
+    cfg = RunConfig(out=Path(a.out), companion=a.companion or "", mission=a.mission, episode=a.episode,
+                    scene=a.scene, scene_cmd=a.scene_cmd, companion_cmd=a.companion_cmd,
+                    companion_args=a.companion_arg, autopilot=a.autopilot, mavlink_url=a.mavlink,
+                    mavlink_port=a.mavlink_port, autopilot_port=a.autopilot_port, zenoh_endpoint=a.zenoh,
+                    prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
+                    lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
+                    ready_timeout_s=a.ready_timeout, seed=a.seed)
+    result = Runner(cfg).run()
+    m = result.get("metrics") or {}
+    summary = {k: m.get(k) for k in ("reference_rmse_m", "target_rmse_m", "cr", "stt@8", "str@8")} if m else {}
+    print(json.dumps({"status": result["status"], "message": result["message"], **summary}))
+    return 0 if result["status"] == "ok" else 1
+
+
+def _autopilot(a) -> int:
+    from .autopilot import Autopilot
+
+    gcs = (("127.0.0.1", a.gcs_bind), ("127.0.0.1", a.gcs_port)) if a.gcs_port else None
+    ap = Autopilot(bind=("127.0.0.1", a.bind), remote=("127.0.0.1", a.remote), gcs=gcs).start()
+    print(f"autopilot: bound udp {ap.port}, sending to 127.0.0.1:{a.remote}"
+          + (f", GCS link {a.gcs_bind} -> {a.gcs_port}" if gcs else ""), flush=True)
+    try:
+        end = time.time() + a.duration if a.duration > 0 else float("inf")
+        while time.time() < end:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        ap.stop()
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sitl_harness")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="fly one episode and write DIR/result.json, truth.mcap, top_view.png")
+    r.add_argument("--mission", type=Path, help="mission TOML (passed to `companion scene`)")
+    r.add_argument("--episode", type=int, default=0)
+    r.add_argument("--companion", help="path of the companion binary")
+    r.add_argument("--out", required=True)
+    r.add_argument("--scene", type=Path, help="use this scene JSON instead of running `companion scene`")
+    r.add_argument("--scene-cmd", default=SCENE_CMD, help="template, default: %(default)s")
+    r.add_argument("--companion-cmd", default=COMPANION_CMD, help="template, default: %(default)s")
+    r.add_argument("--companion-arg", action="append", default=[], help="extra argument appended (repeatable)")
+    r.add_argument("--autopilot", choices=["internal", "external"], default="internal")
+    r.add_argument("--mavlink", default="udpin:127.0.0.1:14550", help="external mode: PX4 telemetry URL")
+    r.add_argument("--mavlink-port", type=int, default=14540, help="UDP port the autopilot sends to (companion binds it)")
+    r.add_argument("--autopilot-port", type=int, default=14580, help="UDP port the internal autopilot binds")
+    r.add_argument("--zenoh", default="tcp/127.0.0.1:7447", help="Zenoh endpoint the harness listens on")
+    r.add_argument("--prefix", default="fafp/uav0")
+    r.add_argument("--profile", default="nominal", help="sensor profile: nominal or degraded")
+    r.add_argument("--target-rate", type=float, default=10.0)
+    r.add_argument("--lidar-rate", type=float, default=10.0)
+    r.add_argument("--target-latency", type=float, default=0.0, help="s, delay before each target sample is sent")
+    r.add_argument("--ready-timeout", type=float, default=60.0)
+    r.add_argument("--seed", type=int, default=0)
+    r.set_defaults(fn=_run)
+    ap = sub.add_parser("autopilot", help="run the PX4-compatible emulator alone")
+    ap.add_argument("--bind", type=int, default=14580)
+    ap.add_argument("--remote", type=int, default=14540)
+    ap.add_argument("--gcs-bind", type=int, default=18570)
+    ap.add_argument("--gcs-port", type=int, default=0, help="also stream to this GCS port (PX4: 14550)")
+    ap.add_argument("--duration", type=float, default=0.0, help="s, 0 = until Ctrl-C")
+    ap.set_defaults(fn=_autopilot)
+    a = p.parse_args(argv)
+    return a.fn(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Vehicle state from a real PX4 (e.g. `make px4_sitl sihsim_quadx`) over MAVLink telemetry.
+
+Same read interface as Autopilot (snapshot / drain_truth / drain_setpoints), filled from
+HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE and POSITION_TARGET_LOCAL_NED. Listen on PX4's GCS link
+(default `udpin:127.0.0.1:14550`) so the companion keeps the offboard link (14540) to itself.
+PX4's local origin is taken as the scene's home (the vehicle must boot at uav_start).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+
+import numpy as np
+
+from .autopilot import SetpointRecord, Truth
+from .frames import euler_to_quat
+
+
+class ExternalVehicle:
+    def __init__(self, url: str = "udpin:127.0.0.1:14550", source_system: int = 245):
+        from pymavlink import mavutil
+
+        self.conn = mavutil.mavlink_connection(url, source_system=source_system, dialect="common")
+        self._lock = threading.Lock()
+        self._truth = deque(maxlen=200000)
+        self._setpoints = deque(maxlen=200000)
+        self._snapshot = None
+        self._armed, self._custom_mode = False, 0
+        self._euler = np.zeros(3)
+        self._landed = True
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="px4-telemetry", daemon=True)
+        self.messages = 0
+
+    def start(self):
+        self._thread.start()
+        return self
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=3.0)
+        self.conn.close()
+
+    def snapshot(self):
+        with self._lock:
+            return self._snapshot
+
+    def drain_truth(self):
+        with self._lock:
+            out = list(self._truth)
+            self._truth.clear()
+        return out
+
+    def drain_setpoints(self):
+        with self._lock:
+            out = list(self._setpoints)
+            self._setpoints.clear()
+        return out
+
+    def _run(self) -> None:
+        last_hb = 0.0
+        while not self._stop.is_set():
+            now = time.time()
+            if now - last_hb > 1.0:          # announce ourselves as a GCS so PX4 keeps the link
+                last_hb = now
+                try:
+                    self.conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+                except OSError:
+                    pass
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            self.messages += 1
+            self.handle(msg, time.time())
+
+    def handle(self, msg, stamp: float) -> None:
+        """Fold one telemetry message into the state (public for tests)."""
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.autopilot == 12:
+            self._armed = bool(msg.base_mode & 128)
+            self._custom_mode = msg.custom_mode
+        elif kind == "ATTITUDE":
+            self._euler = np.array([msg.roll, msg.pitch, msg.yaw])
+        elif kind == "EXTENDED_SYS_STATE":
+            self._landed = msg.landed_state == 1
+        elif kind == "LOCAL_POSITION_NED":
+            t = Truth(stamp, msg.time_boot_ms * 1e-3, np.array([msg.x, msg.y, msg.z]),
+                      np.array([msg.vx, msg.vy, msg.vz]), euler_to_quat(*self._euler), self._euler.copy(),
+                      self._armed, self._custom_mode, self._landed)
+            with self._lock:
+                self._snapshot = t
+                self._truth.append(t)
+        elif kind == "POSITION_TARGET_LOCAL_NED":
+            ign = msg.type_mask
+            pos = np.array([msg.x, msg.y, msg.z]) if not ign & 0x7 else np.full(3, math.nan)
+            vel = np.array([msg.vx, msg.vy, msg.vz]) if not ign & 0x38 else np.full(3, math.nan)
+            with self._lock:
+                self._setpoints.append(SetpointRecord(stamp, pos, vel, msg.yaw))
