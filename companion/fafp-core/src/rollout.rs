@@ -165,6 +165,76 @@ impl<'s> EpisodeContext<'s> {
     }
 }
 
+/// What one replan observes, all in the ego frame (built the same way by the benchmark and the runtime).
+#[derive(Clone, Debug)]
+pub struct Observation {
+    pub frame: EgoFrame,
+    /// Target history, oldest → newest; the last sample is the current target.
+    pub history: Vec<Vec3>,
+    /// Local obstacle points (≤ M), cropped to R_obs and farthest-point sampled.
+    pub obstacles: Vec<Vec3>,
+    pub uav: UavState,
+    pub limits: Limits,
+}
+
+/// Build the planner's observation: ego frame at the UAV facing the newest target sample (keeping
+/// `yaw` when the target is overhead), ego target history, R_obs/M crop of `cloud`, ego UAV state, limits.
+/// `uav` and `target_history_world` are in the world frame; `target_history_world` must not be empty.
+pub fn observe(mission: &Mission, uav: &UavState, yaw: f32, target_history_world: &[Vec3], cloud: &PointIndex) -> Observation {
+    let r = &mission.rollout;
+    let target_now = target_history_world.last().copied().unwrap_or(uav.position);
+    let frame = EgoFrame::facing(uav.position, target_now, yaw);
+    let history: Vec<Vec3> = target_history_world.iter().map(|p| frame.point_to_ego(p)).collect();
+    let obstacles = local_obstacles(cloud, &frame, r.r_obs, r.obs_samples);
+    let uav_ego = UavState { position: Vec3::zeros(), velocity: frame.vec_to_ego(&uav.velocity), acceleration: frame.vec_to_ego(&uav.acceleration) };
+    let limits = Limits {
+        max_speed: mission.uav.max_speed,
+        max_accel: mission.uav.max_accel,
+        z_min: mission.uav.altitude_band[0] - uav.position.z,
+        z_max: mission.uav.altitude_band[1] - uav.position.z,
+        altitude: mission.target.altitude - uav.position.z,
+    };
+    Observation { frame, history, obstacles, uav: uav_ego, limits }
+}
+
+/// Predict target futures (optionally biased along ego +y) and plan; the plan is validated and in the ego frame.
+pub fn predict_and_plan(
+    mission: &Mission,
+    obs: &Observation,
+    planner: &mut dyn Planner,
+    predictor: &dyn Predictor,
+    replan_index: usize,
+    future_bias: f32,
+) -> Result<Vec<Vec3>> {
+    let r = &mission.rollout;
+    let pin = PredictorInput { target_history: &obs.history, obstacles: &obs.obstacles, uav: obs.uav, dt: r.dt, horizon: r.horizon, k: r.futures };
+    predictor.predict(&pin).and_then(|mut futures| {
+        if future_bias != 0.0 {
+            for h in &mut futures.hypotheses {
+                for p in h.iter_mut() {
+                    p.y += future_bias;
+                }
+            }
+        }
+        let input = PlannerInput {
+            frame: obs.frame,
+            uav: obs.uav,
+            target_history: &obs.history,
+            obstacles: &obs.obstacles,
+            futures: &futures,
+            dt: r.dt,
+            horizon: r.horizon,
+            k_exec: r.k_exec,
+            limits: obs.limits,
+            replan_index,
+            noise_seed: mission.noise_seed,
+        };
+        let plan = planner.plan(&input)?;
+        validate_plan(&plan, r.horizon)?;
+        Ok(plan)
+    })
+}
+
 /// Run one episode of the protocol.
 pub fn run_episode(
     ctx: &EpisodeContext,
@@ -185,46 +255,12 @@ pub fn run_episode(
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let i_now = track.index_at(t);
-        let target_now = track.pos(i_now);
-        let frame = EgoFrame::facing(uav.position, target_now, yaw);
+        let history_world: Vec<Vec3> = (0..r.history).map(|k| track.pos((i_now + k + 1).saturating_sub(r.history))).collect();
+        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        let frame = obs.frame;
         yaw = frame.yaw;
-        let history: Vec<Vec3> = (0..r.history).map(|k| frame.point_to_ego(&track.pos((i_now + k + 1).saturating_sub(r.history)))).collect();
-        let obstacles = local_obstacles(&ctx.cloud, &frame, r.r_obs, r.obs_samples);
-        let uav_ego = UavState { position: Vec3::zeros(), velocity: frame.vec_to_ego(&uav.velocity), acceleration: frame.vec_to_ego(&uav.acceleration) };
-        let limits = Limits {
-            max_speed: mission.uav.max_speed,
-            max_accel: mission.uav.max_accel,
-            z_min: mission.uav.altitude_band[0] - uav.position.z,
-            z_max: mission.uav.altitude_band[1] - uav.position.z,
-            altitude: mission.target.altitude - uav.position.z,
-        };
         let started = clock.now_secs();
-        let pin = PredictorInput { target_history: &history, obstacles: &obstacles, uav: uav_ego, dt: r.dt, horizon: r.horizon, k: r.futures };
-        let plan = predictor.predict(&pin).and_then(|mut futures| {
-            if opts.future_bias != 0.0 {
-                for h in &mut futures.hypotheses {
-                    for p in h.iter_mut() {
-                        p.y += opts.future_bias;
-                    }
-                }
-            }
-            let input = PlannerInput {
-                frame,
-                uav: uav_ego,
-                target_history: &history,
-                obstacles: &obstacles,
-                futures: &futures,
-                dt: r.dt,
-                horizon: r.horizon,
-                k_exec: r.k_exec,
-                limits,
-                replan_index: replan,
-                noise_seed: mission.noise_seed,
-            };
-            let plan = planner.plan(&input)?;
-            validate_plan(&plan, r.horizon)?;
-            Ok(plan)
-        });
+        let plan = predict_and_plan(mission, &obs, planner, predictor, replan, opts.future_bias);
         res.replan_seconds.push(clock.now_secs() - started);
         let world: Vec<Vec3> = match plan {
             Ok(p) => p.iter().map(|q| frame.point_to_world(q)).collect(),

@@ -1,0 +1,112 @@
+//! The rollout protocol end to end on small generated scenes: lengths, determinism, collision
+//! accounting, and bad planners counted as failures rather than crashes.
+use fafp_core::metrics::episode_metrics;
+use fafp_core::mission::Mission;
+use fafp_core::planners;
+use fafp_core::predictor::ConstantVelocityPredictor;
+use fafp_core::rollout::{run_episode, EpisodeContext, FrozenClock, Planner, PlannerInput, RolloutOptions};
+use fafp_core::scene::generate_episode;
+use fafp_core::{Result, Vec3};
+
+fn mission(density: f32) -> Mission {
+    Mission::from_toml(&format!(
+        r#"
+name = "protocol_test"
+split = "id"
+episodes = 3
+[arena]
+width = 30.0
+[obstacles]
+layouts = ["uniform"]
+density = {density}
+shapes = {{ cylinder = 1.0 }}
+[target]
+speed = [1.5, 2.5]
+clearance = 0.75
+[uav]
+max_speed = 4.0
+"#
+    ))
+    .unwrap()
+}
+
+struct NanPlanner;
+impl Planner for NanPlanner {
+    fn name(&self) -> &str {
+        "nan"
+    }
+    fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>> {
+        Ok(vec![Vec3::new(f32::NAN, 0.0, 0.0); input.horizon])
+    }
+}
+
+struct ShortPlanner;
+impl Planner for ShortPlanner {
+    fn name(&self) -> &str {
+        "short"
+    }
+    fn plan(&mut self, _input: &PlannerInput) -> Result<Vec<Vec3>> {
+        Ok(vec![Vec3::zeros(); 3])
+    }
+}
+
+#[test]
+fn protocol_shapes_are_the_papers() {
+    let m = mission(0.06);
+    let scene = generate_episode(&m, 0).unwrap();
+    let ctx = EpisodeContext::new(&scene);
+    let mut p = planners::make("future-mpc").unwrap();
+    let res = run_episode(&ctx, &m, p.as_mut(), &ConstantVelocityPredictor::default(), &FrozenClock, RolloutOptions::default());
+    // 25 replans × K_exec 4 executed states.
+    assert_eq!(res.states.len(), 100);
+    assert_eq!(res.collisions.len(), 100);
+    assert_eq!(res.replan_seconds.len(), 25);
+    assert_eq!(res.planner_failures, 0);
+    // The target of the last executed state is the target at t = 20 s.
+    assert_eq!(res.target[99], scene.target.pos(scene.target.index_at(20.0)));
+}
+
+#[test]
+fn same_inputs_same_numbers() {
+    let m = mission(0.1);
+    let scene = generate_episode(&m, 1).unwrap();
+    let ctx = EpisodeContext::new(&scene);
+    let run = || {
+        let mut p = planners::make("future-mpc").unwrap();
+        let r = run_episode(&ctx, &m, p.as_mut(), &ConstantVelocityPredictor::default(), &FrozenClock, RolloutOptions::default());
+        episode_metrics(&r, 0.2, 8.0)
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn nan_and_wrong_length_plans_are_episode_failures_not_crashes() {
+    let m = mission(0.06);
+    let scene = generate_episode(&m, 0).unwrap();
+    let ctx = EpisodeContext::new(&scene);
+    for planner in [&mut NanPlanner as &mut dyn Planner, &mut ShortPlanner] {
+        let res = run_episode(&ctx, &m, planner, &ConstantVelocityPredictor::default(), &FrozenClock, RolloutOptions::default());
+        assert_eq!(res.planner_failures, 25);
+        assert!(res.first_failure.is_some());
+        // Safe behaviour: hold at the start, every state finite.
+        assert_eq!(res.states.len(), 100);
+        assert!(res.states.iter().all(|p| (p - res.start).norm() < 1e-6));
+    }
+}
+
+#[test]
+fn direct_chase_collides_more_than_future_mpc_in_a_dense_forest() {
+    // Difficulty calibration in miniature: three dense episodes.
+    let m = mission(0.1);
+    let (mut naive, mut mpc) = (0.0, 0.0);
+    for e in 0..3 {
+        let scene = generate_episode(&m, e).unwrap();
+        let ctx = EpisodeContext::new(&scene);
+        for (name, acc) in [("direct-chase", &mut naive), ("future-mpc", &mut mpc)] {
+            let mut p = planners::make(name).unwrap();
+            let r = run_episode(&ctx, &m, p.as_mut(), &ConstantVelocityPredictor::default(), &FrozenClock, RolloutOptions::default());
+            *acc += episode_metrics(&r, 0.2, 8.0).cr;
+        }
+    }
+    assert!(naive > mpc, "direct-chase CR {naive} vs future-mpc {mpc}");
+}

@@ -1,0 +1,255 @@
+//! The companion's memory of its Zenoh inputs (pure: the receive time is passed in). Decodes with
+//! [`crate::codec`], gates stamps, counts every rejection, and answers the planning loop's questions:
+//! are inputs fresh, what is the target history at Δt spacing, which obstacle points are recent.
+//! The scene geometry is never given to the companion: obstacles are only what the lidar saw during
+//! the last `point_buffer_s`.
+use crate::codec::cloud::{decode_cloud, CloudObs};
+use crate::codec::track::{decode_track, TrackObs};
+use crate::codec::{Reject, RejectLog, StampGate};
+use crate::config::InputsCfg;
+use fafp_core::Vec3;
+use serde::Serialize;
+use std::collections::VecDeque;
+
+/// Outcome of one ingested payload.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Ingest {
+    Accepted,
+    /// `log` = first of a burst of this reason (log it; later ones are only counted).
+    Rejected { reason: Reject, log: bool },
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct InputCounts {
+    pub tracks: u64,
+    pub clouds: u64,
+    pub empty_clouds: u64,
+    pub dropped_points: u64,
+    pub rejected: u64,
+}
+
+/// Why the inputs are not usable right now.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Staleness {
+    NoTarget,
+    TargetStale,
+    NoLidar,
+    LidarStale,
+}
+
+impl Staleness {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Staleness::NoTarget => "no_target",
+            Staleness::TargetStale => "target_stale",
+            Staleness::NoLidar => "no_lidar",
+            Staleness::LidarStale => "lidar_stale",
+        }
+    }
+}
+
+pub struct InputStore {
+    cfg: InputsCfg,
+    /// Target observations kept this long (s): history L·Δt plus margin.
+    track_keep_s: f64,
+    track: VecDeque<TrackObs>,
+    clouds: VecDeque<CloudObs>,
+    track_gate: StampGate,
+    cloud_gate: StampGate,
+    pub rejects: RejectLog,
+    pub counts: InputCounts,
+    /// Increments on every accepted track (the planning loop watches it for fresh data).
+    pub track_seq: u64,
+}
+
+impl InputStore {
+    pub fn new(cfg: InputsCfg, history: usize, dt: f32) -> Self {
+        InputStore {
+            track_keep_s: history as f64 * dt as f64 + 2.0,
+            cfg,
+            track: VecDeque::new(),
+            clouds: VecDeque::new(),
+            track_gate: StampGate::default(),
+            cloud_gate: StampGate::default(),
+            rejects: RejectLog::new(1.0),
+            counts: InputCounts::default(),
+            track_seq: 0,
+        }
+    }
+
+    fn reject(&mut self, stream: &str, reason: Reject, now: f64) -> Ingest {
+        self.counts.rejected += 1;
+        Ingest::Rejected { reason, log: self.rejects.record(stream, reason, now) }
+    }
+
+    pub fn ingest_track(&mut self, bytes: &[u8], now: f64) -> Ingest {
+        let obs = match decode_track(bytes) {
+            Ok(o) => o,
+            Err(r) => return self.reject("track", r, now),
+        };
+        if let Err(r) = self.track_gate.check(obs.stamp, now, self.cfg.max_future_s) {
+            return self.reject("track", r, now);
+        }
+        self.track.push_back(obs);
+        while self.track.front().is_some_and(|o| obs.stamp - o.stamp > self.track_keep_s) {
+            self.track.pop_front();
+        }
+        self.counts.tracks += 1;
+        self.track_seq += 1;
+        Ingest::Accepted
+    }
+
+    pub fn ingest_cloud(&mut self, bytes: &[u8], now: f64) -> Ingest {
+        let obs = match decode_cloud(bytes, self.cfg.max_cloud_points) {
+            Ok(o) => o,
+            Err(r) => return self.reject("lidar", r, now),
+        };
+        if obs.points.is_empty() && self.cfg.reject_empty_clouds {
+            self.counts.empty_clouds += 1;
+            return self.reject("lidar", Reject::Empty, now);
+        }
+        if let Err(r) = self.cloud_gate.check(obs.stamp, now, self.cfg.max_future_s) {
+            return self.reject("lidar", r, now);
+        }
+        if obs.points.is_empty() {
+            self.counts.empty_clouds += 1;
+        }
+        self.counts.dropped_points += obs.dropped_non_finite as u64;
+        let stamp = obs.stamp;
+        self.clouds.push_back(obs);
+        while self.clouds.front().is_some_and(|c| stamp - c.stamp > self.cfg.point_buffer_s) {
+            self.clouds.pop_front();
+        }
+        self.counts.clouds += 1;
+        Ingest::Accepted
+    }
+
+    pub fn target_age(&self, now: f64) -> Option<f64> {
+        self.track.back().map(|o| now - o.stamp)
+    }
+
+    pub fn lidar_age(&self, now: f64) -> Option<f64> {
+        self.clouds.back().map(|c| now - c.stamp)
+    }
+
+    /// `None` when both inputs are fresh enough to plan.
+    pub fn staleness(&self, now: f64) -> Option<Staleness> {
+        match self.target_age(now) {
+            None => return Some(Staleness::NoTarget),
+            Some(a) if a > self.cfg.target_stale_s => return Some(Staleness::TargetStale),
+            _ => {}
+        }
+        match self.lidar_age(now) {
+            None => Some(Staleness::NoLidar),
+            Some(a) if a > self.cfg.lidar_stale_s => Some(Staleness::LidarStale),
+            _ => None,
+        }
+    }
+
+    pub fn latest_target(&self) -> Option<TrackObs> {
+        self.track.back().copied()
+    }
+
+    /// `n` target positions at `dt` spacing ending at the newest observation (oldest first), linearly
+    /// interpolated between observations; times before the first observation repeat it (as the
+    /// benchmark repeats the first sample of the track).
+    pub fn history(&self, n: usize, dt: f32) -> Option<Vec<Vec3>> {
+        let last = self.track.back()?;
+        let out = (0..n)
+            .map(|k| {
+                let t = last.stamp - (n - 1 - k) as f64 * dt as f64;
+                self.position_at(t)
+            })
+            .collect();
+        Some(out)
+    }
+
+    fn position_at(&self, t: f64) -> Vec3 {
+        let i = self.track.partition_point(|o| o.stamp <= t);
+        match (i.checked_sub(1).and_then(|j| self.track.get(j)), self.track.get(i)) {
+            (Some(a), Some(b)) => {
+                let f = ((t - a.stamp) / (b.stamp - a.stamp)).clamp(0.0, 1.0) as f32;
+                a.position + (b.position - a.position) * f
+            }
+            (Some(a), None) => a.position,
+            (None, Some(b)) => b.position,
+            (None, None) => Vec3::zeros(),
+        }
+    }
+
+    /// World points from clouds measured within `point_buffer_s` of `now`.
+    pub fn recent_points(&self, now: f64) -> Vec<[f32; 3]> {
+        self.clouds.iter().filter(|c| now - c.stamp <= self.cfg.point_buffer_s).flat_map(|c| c.points.iter().map(|p| [p.x, p.y, p.z])).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::cloud::encode_cloud;
+
+    fn track(stamp: f64, x: f32) -> Vec<u8> {
+        format!(r#"{{"stamp": {stamp}, "frame": "enu", "position": [{x}, 0.0, 2.5], "velocity": [1.0, 0.0, 0.0], "id": 0}}"#).into_bytes()
+    }
+
+    fn store() -> InputStore {
+        InputStore::new(InputsCfg::default(), 16, 0.2)
+    }
+
+    #[test]
+    fn freshness_and_backwards_stamps() {
+        let mut s = store();
+        assert_eq!(s.staleness(100.0), Some(Staleness::NoTarget));
+        assert_eq!(s.ingest_track(&track(100.0, 0.0), 100.0), Ingest::Accepted);
+        assert_eq!(s.staleness(100.0), Some(Staleness::NoLidar));
+        let c = encode_cloud(100.0, [0.0; 3], [1.0, 0.0, 0.0, 0.0], &[[1.0, 0.0, 0.0]]);
+        assert_eq!(s.ingest_cloud(&c, 100.0), Ingest::Accepted);
+        assert_eq!(s.staleness(100.4), None);
+        assert_eq!(s.staleness(100.6), Some(Staleness::LidarStale));
+        assert_eq!(s.staleness(101.1), Some(Staleness::TargetStale));
+        // going backwards: counted, logged once per burst, not stored
+        assert_eq!(s.ingest_track(&track(99.0, 5.0), 100.1), Ingest::Rejected { reason: Reject::StampBackwards, log: true });
+        assert_eq!(s.ingest_track(&track(99.5, 5.0), 100.2), Ingest::Rejected { reason: Reject::StampBackwards, log: false });
+        assert_eq!(s.ingest_cloud(&c, 100.2), Ingest::Rejected { reason: Reject::StampBackwards, log: true });
+        assert_eq!(s.counts.rejected, 3);
+        assert_eq!(s.rejects.counts["track/stamp_backwards"], 2);
+        assert_eq!(s.latest_target().unwrap().position.x, 0.0);
+    }
+
+    #[test]
+    fn history_is_resampled_at_dt() {
+        let mut s = store();
+        // 10 Hz observations of x = t − 100
+        for k in 0..40 {
+            let t = 100.0 + 0.1 * k as f64;
+            s.ingest_track(&track(t, (t - 100.0) as f32), t);
+        }
+        let h = s.history(16, 0.2).unwrap();
+        assert_eq!(h.len(), 16);
+        assert!((h[15].x - 3.9).abs() < 1e-4);
+        assert!((h[14].x - 3.7).abs() < 1e-4);
+        assert!((h[0].x - 0.9).abs() < 1e-4);
+        // fewer observations than the history span: the first one is repeated
+        let mut s = store();
+        s.ingest_track(&track(100.0, 1.0), 100.0);
+        s.ingest_track(&track(100.2, 2.0), 100.2);
+        let h = s.history(16, 0.2).unwrap();
+        assert_eq!(h[0].x, 1.0);
+        assert_eq!(h[15].x, 2.0);
+    }
+
+    #[test]
+    fn point_buffer_is_short_lived() {
+        let mut s = store();
+        let id = [1.0, 0.0, 0.0, 0.0];
+        s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0]]), 100.0);
+        s.ingest_cloud(&encode_cloud(100.5, [0.0; 3], id, &[[2.0, 0.0, 0.0], [3.0, 0.0, 0.0]]), 100.5);
+        assert_eq!(s.recent_points(100.6).len(), 3);
+        assert_eq!(s.recent_points(101.2).len(), 2);
+        s.ingest_cloud(&encode_cloud(101.6, [0.0; 3], id, &[]), 101.6);
+        assert_eq!(s.counts.empty_clouds, 1);
+        assert_eq!(s.recent_points(101.6).len(), 0);
+        assert_eq!(s.staleness(101.6), Some(Staleness::NoTarget));
+    }
+}

@@ -1,0 +1,122 @@
+//! The planning loop, on its own thread: every `period` (K_exec·Δt = 0.8 s), or as soon as inputs
+//! are fresh while no plan is valid, build the planner input exactly as the benchmark does
+//! ([`fafp_core::rollout::observe`]: ego frame facing the target, R_obs/M crop of the recent lidar
+//! points, L-sample target history at Δt) and plan. A new plan is published time-stamped; a planner
+//! error or an invalid plan keeps the last valid plan (it runs out on its own, then the streamer
+//! holds). Stale inputs drop the plan at once.
+use crate::codec::plan_msg::encode_plan;
+use crate::mcap_log::Topic;
+use crate::shared::{lock, Shared};
+use crate::timed_plan::TimedPlan;
+use fafp_core::mission::Mission;
+use fafp_core::perception::PointIndex;
+use fafp_core::rollout::{observe, predict_and_plan, Planner, Predictor, UavState};
+use fafp_core::Vec3;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub struct Planning {
+    pub mission: Mission,
+    pub planner: Box<dyn Planner>,
+    pub predictor: Box<dyn Predictor>,
+    pub period_s: f64,
+    pub min_period_s: f64,
+}
+
+/// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
+pub type PlanSink = Box<dyn Fn(&[u8]) + Send>;
+
+/// When to replan (pure).
+pub fn due(since_last: Option<f64>, have_valid_plan: bool, period: f64, min_period: f64) -> bool {
+    match since_last {
+        None => true,
+        Some(s) => s >= period || (!have_valid_plan && s >= min_period),
+    }
+}
+
+pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
+    let r = p.mission.rollout.clone();
+    p.planner.reset();
+    let mut last_plan_at: Option<f64> = None;
+    let mut replan_index = 0usize;
+    let mut yaw = 0.0f32;
+    let mut seq = 0u64;
+    while !shared.shutdown.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(10));
+        let now = shared.clock.now();
+        let (stale, history, points) = {
+            let inp = lock(&shared.inputs);
+            match inp.staleness(now) {
+                Some(s) => (Some(s), None, vec![]),
+                None => (None, inp.history(r.history, r.dt), inp.recent_points(now)),
+            }
+        };
+        if stale.is_some() {
+            // Never resume an old plan after a gap: it would jump to where the plan is "now".
+            lock(&shared.plan).take();
+            continue;
+        }
+        let have_valid = lock(&shared.plan).as_ref().is_some_and(|pl| pl.sample(now).is_some());
+        if !due(last_plan_at.map(|t| now - t), have_valid, p.period_s, p.min_period_s) {
+            continue;
+        }
+        let Some(history) = history else { continue };
+        let Some((position, velocity, vyaw)) = lock(&shared.vehicle).enu(&shared.frames) else { continue };
+        let acceleration = lock(&shared.report).last_setpoint.map(|s| s.acceleration).unwrap_or_else(Vec3::zeros);
+        if let Some(y) = vyaw {
+            yaw = y;
+        }
+        let uav = UavState { position, velocity, acceleration };
+        let index = PointIndex::new(&points);
+        let obs = observe(&p.mission, &uav, yaw, &history, &index);
+        let started = Instant::now();
+        let result = predict_and_plan(&p.mission, &obs, p.planner.as_mut(), p.predictor.as_ref(), replan_index, 0.0);
+        let latency = started.elapsed().as_secs_f64();
+        replan_index += 1;
+        last_plan_at = Some(now);
+        let mut rep = lock(&shared.report);
+        rep.replans += 1;
+        rep.last_latency_s = latency;
+        rep.max_latency_s = rep.max_latency_s.max(latency);
+        rep.sum_latency_s += latency;
+        match result {
+            Ok(ego) => {
+                drop(rep);
+                seq += 1;
+                let mut pts = Vec::with_capacity(ego.len() + 1);
+                pts.push(position);
+                pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
+                let plan = TimedPlan { seq, t0: now, dt: r.dt as f64, points: pts, latency_s: latency };
+                let bytes = encode_plan(&plan);
+                *lock(&shared.plan) = Some(Arc::new(plan));
+                shared.log.log(Topic::Plan, shared.clock.now(), now, bytes.clone());
+                sink(&bytes);
+            }
+            Err(e) => {
+                rep.planner_failures += 1;
+                let first = rep.last_planner_error.is_none();
+                rep.last_planner_error = Some(e.to_string());
+                drop(rep);
+                if first {
+                    eprintln!("companion: planner failed (keeping the last valid plan): {e}");
+                }
+                shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "planner_error", "error": e.to_string()}));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replan_schedule() {
+        assert!(due(None, false, 0.8, 0.2));
+        assert!(!due(Some(0.5), true, 0.8, 0.2));
+        assert!(due(Some(0.8), true, 0.8, 0.2));
+        assert!(due(Some(0.25), false, 0.8, 0.2), "sooner when no valid plan");
+        assert!(!due(Some(0.1), false, 0.8, 0.2));
+    }
+}

@@ -1,0 +1,237 @@
+//! The 20 Hz control thread: offboard state machine tick, commands, companion heartbeat, and one
+//! SET_POSITION_TARGET_LOCAL_NED per tick, on absolute deadlines (no drift; an overrun re-anchors).
+//! It only copies values out of the shared state, so planning can never block it.
+use crate::codec::track::TrackObs;
+use crate::config::{CompanionConfig, SetpointCfg};
+use crate::frames::vec_enu_to_ned;
+use crate::inputs::Staleness;
+use crate::mavlink_link::{self, Link};
+use crate::mcap_log::Topic;
+use crate::offboard::{Desired, Offboard, Phase};
+use crate::setpoint::{clamp, yaw_toward, Clamp, Setpoint, Source};
+use crate::shared::{lock, Shared};
+use crate::timed_plan::TimedPlan;
+use fafp_core::mission::Mission;
+use fafp_core::Vec3;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Chooses the setpoint in `Follow` (pure): the plan while inputs are fresh and a plan is valid,
+/// otherwise a hold latched where the vehicle was when the hold began. After a hold, only a plan
+/// made after the hold began is resumed (an older one would jump).
+#[derive(Clone, Debug, Default)]
+pub struct Selector {
+    hold: Option<(Vec3, f64)>,
+    yaw: f32,
+    was_following: bool,
+}
+
+impl Selector {
+    pub fn new(initial_yaw: f32) -> Self {
+        Selector { hold: None, yaw: initial_yaw, was_following: false }
+    }
+
+    /// Returns the setpoint (None = send nothing) and the hold reason when holding in `Follow`.
+    pub fn select(
+        &mut self,
+        now: f64,
+        desired: Desired,
+        plan: Option<&TimedPlan>,
+        stale: Option<Staleness>,
+        vehicle: Vec3,
+        target: Option<&TrackObs>,
+    ) -> (Option<Setpoint>, Option<&'static str>) {
+        let target_now = target.map(|t| t.position + t.velocity * (now - t.stamp).clamp(0.0, 1.0) as f32);
+        let face = |from: &Vec3, yaw: &mut f32| {
+            if let Some(t) = target_now {
+                *yaw = yaw_toward(from, &t, *yaw);
+            }
+            *yaw
+        };
+        let following = matches!(desired, Desired::Follow);
+        if following && !self.was_following {
+            // Entering follow: wait for a plan made from here, not one made on the way up.
+            self.hold = Some((vehicle, now));
+        }
+        self.was_following = following;
+        match desired {
+            Desired::Nothing => (None, None),
+            Desired::Hold(p) => (Some(Setpoint::hold(p, face(&p, &mut self.yaw))), None),
+            Desired::Takeoff(p) => {
+                let mut sp = Setpoint::hold(p, face(&p, &mut self.yaw));
+                sp.source = Source::Takeoff;
+                (Some(sp), None)
+            }
+            Desired::Follow => {
+                let sample = plan.and_then(|pl| pl.sample(now).map(|s| (pl.t0, s)));
+                let reason = match (stale, plan, sample) {
+                    (Some(s), _, _) => Some(s.as_str()),
+                    (None, None, _) => Some("no_plan"),
+                    (None, Some(_), None) => Some("plan_expired"),
+                    (None, Some(_), Some((t0, _))) if self.hold.is_some_and(|(_, since)| t0 < since) => Some("waiting_replan"),
+                    _ => None,
+                };
+                match (reason, sample) {
+                    (None, Some((_, s))) => {
+                        self.hold = None;
+                        let yaw = face(&s.position, &mut self.yaw);
+                        (Some(Setpoint { position: s.position, velocity: s.velocity, acceleration: s.acceleration, yaw, source: Source::Plan }), None)
+                    }
+                    _ => {
+                        let (p, _) = *self.hold.get_or_insert((vehicle, now));
+                        (Some(Setpoint::hold(p, face(&p, &mut self.yaw))), reason)
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Clamp box and limits from config + mission (a zero-height fence z range = the mission altitude band).
+pub fn clamp_limits(c: &SetpointCfg, m: &Mission) -> Clamp {
+    let mut lo = Vec3::from(c.geofence_min);
+    let mut hi = Vec3::from(c.geofence_max);
+    if lo.z == hi.z {
+        lo.z = m.uav.altitude_band[0];
+        hi.z = m.uav.altitude_band[1];
+    }
+    Clamp {
+        max_speed: if c.max_speed > 0.0 { c.max_speed } else { m.uav.max_speed },
+        max_accel: if c.max_accel > 0.0 { c.max_accel } else { m.uav.max_accel },
+        box_min: lo,
+        box_max: hi,
+    }
+}
+
+pub fn setpoint_json(sp: &Setpoint, now: f64, shared: &Shared) -> serde_json::Value {
+    let ned = shared.frames.point_enu_to_ned(&sp.position);
+    let v = |x: &Vec3| [x.x, x.y, x.z];
+    serde_json::json!({
+        "stamp": now, "frame": "enu", "source": sp.source,
+        "position": v(&sp.position), "velocity": v(&sp.velocity), "acceleration": v(&sp.acceleration), "yaw": sp.yaw,
+        "ned": {"position": v(&ned), "velocity": v(&vec_enu_to_ned(&sp.velocity)), "yaw": crate::frames::yaw_enu_to_ned(sp.yaw)},
+    })
+}
+
+pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: Mission) {
+    let period = Duration::from_secs_f64(1.0 / cfg.setpoint.rate_hz);
+    let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
+    let limits = clamp_limits(&cfg.setpoint, &mission);
+    let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);
+    let mut selector = Selector::new(0.0);
+    let mut next_hb = 0.0f64;
+    let mut deadline = Instant::now();
+    loop {
+        let now = shared.clock.now();
+        let vehicle = *lock(&shared.vehicle);
+        let position = vehicle.enu(&shared.frames).map(|(p, _, _)| p);
+        let stop = shared.stop.load(Ordering::Relaxed);
+        let cmds = machine.step(now, &vehicle, position, stop);
+        for c in &cmds {
+            if let Err(e) = link.send(&mavlink_link::command(*c, vehicle.system_id, vehicle.component_id)) {
+                eprintln!("companion: sending {c:?} failed: {e}");
+            }
+            shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "command", "command": format!("{c:?}")}));
+        }
+        for (t, from, to) in machine.take_transitions() {
+            eprintln!("companion: offboard {from} → {to}");
+            shared.log.log_json(Topic::Events, t, &serde_json::json!({"stamp": t, "event": "phase", "from": from, "to": to}));
+        }
+        if now >= next_hb {
+            let _ = link.send(&mavlink_link::heartbeat());
+            next_hb = now + hb_period;
+        }
+        let desired = machine.desired();
+        let (stale, target) = {
+            let inp = lock(&shared.inputs);
+            (inp.staleness(now), inp.latest_target())
+        };
+        let plan = lock(&shared.plan).clone();
+        let (sp, hold_reason) = selector.select(now, desired, plan.as_deref(), stale, position.unwrap_or_else(Vec3::zeros), target.as_ref());
+        let mut clamped = false;
+        let sp = sp.map(|sp| {
+            if sp.source == Source::Plan {
+                let (out, what) = clamp(sp, &limits, position.unwrap_or(sp.position), sp.yaw);
+                clamped = what != Default::default();
+                out
+            } else {
+                sp
+            }
+        });
+        if let Some(sp) = &sp {
+            let msg = mavlink_link::setpoint(sp, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
+            let _ = link.send(&msg);
+            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, now, &shared));
+        }
+        {
+            let mut rep = lock(&shared.report);
+            rep.phase = machine.phase().name();
+            rep.commands += cmds.len() as u64;
+            rep.hold_reason = hold_reason;
+            if let Some(sp) = sp {
+                rep.setpoints += 1;
+                rep.clamped += clamped as u64;
+                rep.last_setpoint = Some(sp);
+            }
+        }
+        if machine.phase() == Phase::Done {
+            break;
+        }
+        deadline += period;
+        let now_i = Instant::now();
+        if deadline <= now_i {
+            lock(&shared.report).tick_overruns += 1;
+            deadline = now_i + period;
+        }
+        std::thread::sleep(deadline - now_i);
+    }
+    shared.shutdown.store(true, Ordering::Relaxed);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(t0: f64) -> TimedPlan {
+        TimedPlan { seq: 1, t0, dt: 0.2, points: (0..65).map(|k| Vec3::new(0.2 * k as f32, 0.0, 2.5)).collect(), latency_s: 0.0 }
+    }
+
+    #[test]
+    fn follow_holds_when_stale_and_resumes_only_newer_plans() {
+        let mut s = Selector::new(0.0);
+        let v = Vec3::new(0.0, 0.0, 2.5);
+        let p_old = plan(99.0);
+        // entering follow with a plan older than follow start → hold, waiting for a replan
+        let (sp, r) = s.select(100.0, Desired::Follow, Some(&p_old), None, v, None);
+        assert_eq!((sp.unwrap().source, r), (Source::Hold, Some("waiting_replan")));
+        let p = plan(100.1);
+        let (sp, r) = s.select(100.5, Desired::Follow, Some(&p), None, v, None);
+        assert_eq!((sp.unwrap().source, r), (Source::Plan, None));
+        // stale: hold at the vehicle position at that moment; the setpoint stops changing
+        let here = Vec3::new(0.8, 0.0, 2.5);
+        let (a, r) = s.select(101.0, Desired::Follow, Some(&p), Some(Staleness::TargetStale), here, None);
+        let (b, _) = s.select(101.5, Desired::Follow, Some(&p), Some(Staleness::TargetStale), here + Vec3::new(0.3, 0.0, 0.0), None);
+        assert_eq!(r, Some("target_stale"));
+        assert_eq!(a.unwrap().position, here);
+        assert_eq!(a.unwrap().position, b.unwrap().position);
+        assert_eq!(b.unwrap().velocity, Vec3::zeros());
+        // fresh again but the plan predates the hold → keep holding
+        let (c, r) = s.select(101.6, Desired::Follow, Some(&p), None, here, None);
+        assert_eq!((c.unwrap().source, r), (Source::Hold, Some("waiting_replan")));
+        let (d, _) = s.select(102.0, Desired::Follow, Some(&plan(101.7)), None, here, None);
+        assert_eq!(d.unwrap().source, Source::Plan);
+        // the plan ran out
+        let (e, r) = s.select(200.0, Desired::Follow, Some(&plan(101.7)), None, here, None);
+        assert_eq!((e.unwrap().source, r), (Source::Hold, Some("plan_expired")));
+    }
+
+    #[test]
+    fn yaw_faces_target() {
+        let mut s = Selector::new(0.0);
+        let t = TrackObs { stamp: 10.0, position: Vec3::new(0.0, 10.0, 2.5), velocity: Vec3::zeros(), id: 0 };
+        let (sp, _) = s.select(10.0, Desired::Hold(Vec3::zeros()), None, None, Vec3::zeros(), Some(&t));
+        assert!((sp.unwrap().yaw - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+        assert_eq!(s.select(10.0, Desired::Nothing, None, None, Vec3::zeros(), None).0, None);
+    }
+}
