@@ -376,9 +376,10 @@ impl Mission {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
+    /// Smallest valid mission (shared by the core's unit tests).
     pub const MIN: &str = r#"
 name = "t"
 split = "id"

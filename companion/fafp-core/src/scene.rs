@@ -291,55 +291,65 @@ fn make_obstacle(m: &Mission, x: f32, y: f32, yaw_hint: Option<f32>, rng: &mut R
     }
 }
 
+/// Obstacles placed so far, with the footprint circles the spacing rule checks against.
+struct Placer<'m> {
+    m: &'m Mission,
+    lo: [f32; 2],
+    hi: [f32; 2],
+    placed: Vec<(f32, f32, f32)>,
+    out: Vec<Obstacle>,
+}
+
+impl Placer<'_> {
+    /// Place an obstacle drawn from the shape mix at (x, y) if it keeps `min_gap` to all others.
+    fn try_place(&mut self, x: f32, y: f32, yaw: Option<f32>, rng: &mut Rng) -> bool {
+        if x < self.lo[0] || x > self.hi[0] || y < self.lo[1] || y > self.hi[1] {
+            return false;
+        }
+        let cand = make_obstacle(self.m, x, y, yaw, rng);
+        let fr: Vec<_> = cand.iter().map(footprint_radius).collect();
+        let gap = self.m.obstacles.min_gap;
+        let ok = fr.iter().all(|&(cx, cy, r)| self.placed.iter().all(|&(px, py, pr)| ((cx - px).powi(2) + (cy - py).powi(2)).sqrt() >= r + pr + gap));
+        if ok {
+            self.placed.extend(fr);
+            self.out.extend(cand);
+        }
+        ok
+    }
+
+    /// Place `n` obstacles at positions from `draw` (at most 30·n tries).
+    fn scatter(&mut self, n: usize, rng: &mut Rng, mut draw: impl FnMut(&mut Rng) -> (f32, f32)) {
+        let mut placed = 0;
+        for _ in 0..n * 30 {
+            if placed >= n {
+                break;
+            }
+            let (x, y) = draw(rng);
+            if self.try_place(x, y, None, rng) {
+                placed += 1;
+            }
+        }
+    }
+}
+
 /// Place obstacles over the arena by layout. All layouts share one spacing rule (footprint circles
 /// at least `min_gap` apart) so densities are comparable.
 fn place_obstacles(m: &Mission, layout: Layout, lo: [f32; 2], hi: [f32; 2], rng: &mut Rng) -> Vec<Obstacle> {
     let o = &m.obstacles;
     let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
     let n_target = (o.density * area).round() as usize;
-    let mut placed: Vec<(f32, f32, f32)> = vec![];
-    let mut out = vec![];
-    let try_place = |x: f32, y: f32, yaw: Option<f32>, rng: &mut Rng, placed: &mut Vec<(f32, f32, f32)>, out: &mut Vec<Obstacle>| -> bool {
-        if x < lo[0] || x > hi[0] || y < lo[1] || y > hi[1] {
-            return false;
-        }
-        let cand = make_obstacle(m, x, y, yaw, rng);
-        let fr: Vec<_> = cand.iter().map(footprint_radius).collect();
-        let ok = fr.iter().all(|&(cx, cy, r)| placed.iter().all(|&(px, py, pr)| ((cx - px).powi(2) + (cy - py).powi(2)).sqrt() >= r + pr + o.min_gap));
-        if ok {
-            placed.extend(fr);
-            out.extend(cand);
-        }
-        ok
-    };
+    let mut p = Placer { m, lo, hi, placed: vec![], out: vec![] };
+    let uniform = |rng: &mut Rng| (rng.uniform_f32(lo[0], hi[0]), rng.uniform_f32(lo[1], hi[1]));
     match layout {
-        Layout::Uniform => {
-            let mut n = 0;
-            for _ in 0..n_target * 30 {
-                if n >= n_target {
-                    break;
-                }
-                let (x, y) = (rng.uniform_f32(lo[0], hi[0]), rng.uniform_f32(lo[1], hi[1]));
-                if try_place(x, y, None, rng, &mut placed, &mut out) {
-                    n += 1;
-                }
-            }
-        }
+        Layout::Uniform => p.scatter(n_target, rng, uniform),
         Layout::Clustered => {
             // Clusters of ~8 obstacles, σ = 2.5 m, with open ground between clusters.
             let n_clusters = (n_target / 8).max(1);
             let centres: Vec<(f32, f32)> = (0..n_clusters).map(|_| (rng.uniform_f32(lo[0], hi[0]), rng.uniform_f32(lo[1], hi[1]))).collect();
-            let mut n = 0;
-            for _ in 0..n_target * 30 {
-                if n >= n_target {
-                    break;
-                }
+            p.scatter(n_target, rng, |rng| {
                 let (cx, cy) = centres[rng.below(n_clusters)];
-                let (x, y) = (cx + 2.5 * rng.normal() as f32, cy + 2.5 * rng.normal() as f32);
-                if try_place(x, y, None, rng, &mut placed, &mut out) {
-                    n += 1;
-                }
-            }
+                (cx + 2.5 * rng.normal() as f32, cy + 2.5 * rng.normal() as f32)
+            });
         }
         Layout::Rows => {
             // Rows across the route (along y), spaced so the density matches; 15 % of slots empty.
@@ -351,7 +361,7 @@ fn place_obstacles(m: &Mission, layout: Layout, lo: [f32; 2], hi: [f32; 2], rng:
                 let jitter = rng.uniform_f32(-0.15, 0.15);
                 while y < hi[1] {
                     if rng.f64() > 0.15 {
-                        try_place(x + 0.2 * rng.normal() as f32 + jitter * (y - lo[1]), y, Some(std::f32::consts::FRAC_PI_2 + jitter), rng, &mut placed, &mut out);
+                        p.try_place(x + 0.2 * rng.normal() as f32 + jitter * (y - lo[1]), y, Some(std::f32::consts::FRAC_PI_2 + jitter), rng);
                     }
                     y += along * rng.uniform_f32(0.9, 1.3);
                 }
@@ -373,26 +383,16 @@ fn place_obstacles(m: &Mission, layout: Layout, lo: [f32; 2], hi: [f32; 2], rng:
                 while y < hi[1] {
                     let in_gap = gaps.iter().any(|&(c, w)| (y - c).abs() < 0.5 * w + 0.6);
                     if !in_gap {
-                        try_place(x, y, Some(std::f32::consts::FRAC_PI_2), rng, &mut placed, &mut out);
+                        p.try_place(x, y, Some(std::f32::consts::FRAC_PI_2), rng);
                     }
                     y += 1.1;
                 }
                 x += spacing * rng.uniform_f32(0.8, 1.2);
             }
-            let n_clutter = n_target / 2;
-            let mut n = 0;
-            for _ in 0..n_clutter * 30 {
-                if n >= n_clutter {
-                    break;
-                }
-                let (x, y) = (rng.uniform_f32(lo[0], hi[0]), rng.uniform_f32(lo[1], hi[1]));
-                if try_place(x, y, None, rng, &mut placed, &mut out) {
-                    n += 1;
-                }
-            }
+            p.scatter(n_target / 2, rng, uniform);
         }
     }
-    out
+    p.out
 }
 
 /// Sample obstacle surfaces every ~`step` metres, up to height `top`.
@@ -457,24 +457,8 @@ mod tests {
     use super::*;
 
     fn mission() -> Mission {
-        Mission::from_toml(
-            r#"
-name = "unit_forest"
-split = "id"
-episodes = 2
-[arena]
-width = 30.0
-[obstacles]
-layouts = ["uniform"]
-density = 0.05
-shapes = { cylinder = 1.0 }
-[target]
-speed = [1.5, 2.5]
-[uav]
-max_speed = 4.0
-"#,
-        )
-        .unwrap()
+        let text = crate::mission::tests::MIN.replace("name = \"t\"", "name = \"unit_forest\"\nepisodes = 2");
+        Mission::from_toml(&text).unwrap()
     }
 
     #[test]
