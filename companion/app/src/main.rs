@@ -4,10 +4,13 @@
 //! `plot` (top-view figure of one episode). The binary owns all I/O; planning lives in `fafp-core`.
 mod bench;
 mod clock;
+mod data_cmd;
+mod log_cmd;
 mod missions;
 mod plot;
 mod registry;
 mod report;
+mod run_cmd;
 mod scene_cmd;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +30,12 @@ enum Cmd {
     Bench(bench::BenchArgs),
     /// Draw a top view of one episode with each method's executed path (PNG).
     Plot(plot::PlotArgs),
+    /// Expert demonstrations (RRT*, RRTConnect, BIT*, PRM*) as scene-aligned JSONL for training.
+    Data(data_cmd::DataArgs),
+    /// Fly: Zenoh inputs → planner → 20 Hz PX4 offboard setpoints over MAVLink, MCAP flight log.
+    Run(run_cmd::RunArgs),
+    /// Inspect an MCAP flight log (`companion log summary FILE`).
+    Log(log_cmd::LogArgs),
 }
 
 fn main() {
@@ -35,6 +44,9 @@ fn main() {
         Cmd::Scene(a) => scene_cmd::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Plot(a) => plot::run(a),
+        Cmd::Data(a) => data_cmd::run(a),
+        Cmd::Run(a) => run_cmd::run(a),
+        Cmd::Log(a) => log_cmd::run(a),
     };
     if let Err(e) = res {
         eprintln!("error: {e:#}");

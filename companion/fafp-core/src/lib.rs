@@ -17,6 +17,7 @@
 
 pub mod ego;
 pub mod error;
+pub mod expert;
 pub mod geometry;
 pub mod metrics;
 pub mod mission;

@@ -235,6 +235,13 @@ pub fn predict_and_plan(
     })
 }
 
+/// Track index of time `t` and the last `history` target samples up to it (world frame, oldest →
+/// newest), as every replan observes them; shared with the expert-data rollout.
+pub fn target_history_world(track: &crate::scene::TargetTrack, t: f32, history: usize) -> (usize, Vec<Vec3>) {
+    let i_now = track.index_at(t);
+    (i_now, (0..history).map(|k| track.pos((i_now + k + 1).saturating_sub(history))).collect())
+}
+
 /// Run one episode of the protocol.
 pub fn run_episode(
     ctx: &EpisodeContext,
@@ -254,8 +261,7 @@ pub fn run_episode(
     let mut fallback: Vec<Vec3> = vec![];
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
-        let i_now = track.index_at(t);
-        let history_world: Vec<Vec3> = (0..r.history).map(|k| track.pos((i_now + k + 1).saturating_sub(r.history))).collect();
+        let (_, history_world) = target_history_world(track, t, r.history);
         let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
         let frame = obs.frame;
         yaw = frame.yaw;

@@ -160,6 +160,10 @@ pub struct SetpointCfg {
     pub geofence_min: [f32; 3],
     #[serde(default = "d_fence_max")]
     pub geofence_max: [f32; 3],
+    /// SCHED_FIFO priority of the streamer thread (1–99; 0 = normal scheduling). Best effort: without
+    /// the permission (CAP_SYS_NICE / rtprio limit) it runs at normal priority and says so once.
+    #[serde(default = "d_rt_prio")]
+    pub realtime_priority: u8,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -207,6 +211,7 @@ fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
 fn d_fence_min() -> [f32; 3] { [-1.0e4, -1.0e4, 0.0] }
 fn d_fence_max() -> [f32; 3] { [1.0e4, 1.0e4, 0.0] }
+fn d_rt_prio() -> u8 { 20 }
 fn d_status_hz() -> f64 { 2.0 }
 fn d_flush() -> f64 { 1.0 }
 fn d_chunk() -> u64 { 256 * 1024 }
@@ -299,6 +304,9 @@ impl CompanionConfig {
             if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
                 return Err(field_err("setpoint.geofence_min/max", "must be finite with min ≤ max"));
             }
+        }
+        if self.setpoint.realtime_priority > 99 {
+            return Err(field_err("setpoint.realtime_priority", "must be 0–99"));
         }
         if !(1.0..=5.0).contains(&self.monitor.status_hz) {
             return Err(field_err("monitor.status_hz", "must be in 1–5 Hz"));

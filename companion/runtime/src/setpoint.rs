@@ -136,12 +136,15 @@ mod tests {
     fn speed_accel_fence() {
         let s = sp(Vec3::new(60.0, 0.0, 0.2), Vec3::new(10.0, 0.0, -5.0), Vec3::new(0.0, 9.0, -9.0));
         let (o, w) = clamp(s, &c(), Vec3::zeros(), 0.0);
-        assert!(w.fence && w.speed && w.accel);
+        assert!(w.fence && w.accel && !w.speed, "outward velocity removed before the speed limit");
         assert_eq!(o.position, Vec3::new(50.0, 0.0, 1.0));
         // outward x and z velocity/acceleration removed, rest limited
         assert_eq!(o.velocity, Vec3::zeros());
         assert!((o.acceleration - Vec3::new(0.0, 3.0, 0.0)).norm() < 1e-5);
         assert!(o.velocity.norm() <= 4.0 + 1e-6 && o.acceleration.norm() <= 3.0 + 1e-6);
+        let (o, w) = clamp(sp(Vec3::new(0.0, 0.0, 2.0), Vec3::new(3.0, 4.0, 0.0) * 2.0, Vec3::zeros()), &c(), Vec3::zeros(), 0.0);
+        assert!(w.speed && !w.fence);
+        assert!((o.velocity - Vec3::new(2.4, 3.2, 0.0)).norm() < 1e-5, "direction kept");
     }
 
     #[test]

@@ -116,6 +116,11 @@ pub fn setpoint_json(sp: &Setpoint, now: f64, shared: &Shared) -> serde_json::Va
 
 pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: Mission) {
     let period = Duration::from_secs_f64(1.0 / cfg.setpoint.rate_hz);
+    if let Err(e) = crate::rt::set_realtime(cfg.setpoint.realtime_priority) {
+        if cfg.setpoint.realtime_priority > 0 {
+            eprintln!("companion: setpoint thread at normal priority (SCHED_FIFO {} refused: {e})", cfg.setpoint.realtime_priority);
+        }
+    }
     let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
     let limits = clamp_limits(&cfg.setpoint, &mission);
     let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);

@@ -1,11 +1,14 @@
 //! `future-mpc`: the paper's hand-designed receding-horizon reference.
 //!
+//! Reference g_i: the target's path delayed by d*/v (follow distance d* = 2 m over the target's speed),
+//! taken from the history and the most confident predicted future.
+//!
 //! Decision variables: accelerations at one knot per executed prefix (every K_exec steps), linearly
 //! interpolated in between, integrated as a double integrator from the current UAV state with speed
 //! and acceleration limits. Objective over the horizon, against the *predicted* target future (the
 //! most confident hypothesis) and cylinders fitted to the local points:
 //!
-//! J = Σ_i e^{−i/24}·[‖p_i − y_i‖_xy − d*]_+² + w_z (z_i − z*)²
+//! J = Σ_i e^{−i/24}·[‖p_i − g_i‖_xy − 0.3]_+² + w_z (z_i − z*)²
 //!   + Σ_i ω_i Σ_c ( w_clr [d_safe − d_c(p_i)]_+² + w_hit·1{d_c(p_i) < r_uav + 0.05} )
 //!   + w_a Σ‖a_i‖² + w_j Σ‖(a_i − a_{i−1})/Δt‖²,   ω_i = 1 + 4 e^{−i/8} (executed steps matter most)
 //!
@@ -47,7 +50,6 @@ struct Problem<'a> {
     z_star: f32,
     z_lo: f32,
     z_hi: f32,
-    standoff: f32,
     d_safe: f32,
     r_hit: f32,
 }
@@ -96,7 +98,7 @@ impl Problem<'_> {
             let dxy = (p.xy() - y.xy()).norm();
             // Near-term tracking matters most: the predicted future grows less certain with time.
             let w_track = (-(i as f32) / 24.0).exp();
-            j += w_track * (dxy - self.standoff).max(0.0).powi(2) + 2.0 * (p.z - self.z_star).powi(2);
+            j += w_track * (dxy - 0.3).max(0.0).powi(2) + 2.0 * (p.z - self.z_star).powi(2);
             let w = 1.0 + 4.0 * (-(i as f32) / 8.0).exp();
             for c in self.cylinders {
                 let d = c.distance(p);
@@ -115,6 +117,25 @@ impl Problem<'_> {
     }
 }
 
+/// The point to track at each horizon step: the target's own path, delayed by the time it takes to
+/// cover the follow distance. Behind the target, that path is known to be clear of obstacles (the
+/// target went there), and at a delay the follower neither cuts corners nor overtakes in turns.
+/// `history` ends at the current target (t = 0); `future[i]` is at t = (i+1)·dt.
+fn lagged_reference(history: &[Vec3], future: &[Vec3], dt: f32, follow: f32) -> Vec<Vec3> {
+    let n = history.len();
+    let speed = if n >= 2 { (history[n - 1] - history[n - 2]).xy().norm() / dt } else { 0.0 };
+    let lag = follow / speed.max(0.5);
+    let at = |t: f32| -> Vec3 {
+        // Sample index on the joint timeline history ++ future, linear interpolation.
+        let k = t / dt + (n as f32 - 1.0);
+        let k0 = k.floor().max(0.0) as usize;
+        let u = (k - k0 as f32).clamp(0.0, 1.0);
+        let get = |j: usize| if j < n { history[j] } else { future[(j - n).min(future.len() - 1)] };
+        get(k0) * (1.0 - u) + get(k0 + 1) * u
+    };
+    (0..future.len()).map(|i| at((i + 1) as f32 * dt - lag)).collect()
+}
+
 impl Planner for FutureMpc {
     fn name(&self) -> &str {
         "future-mpc"
@@ -129,11 +150,12 @@ impl Planner for FutureMpc {
         let knot_every = input.k_exec.max(1);
         let n_knots = h.div_ceil(knot_every) + 1;
         let futures = input.futures;
-        let reference: Vec<Vec3> = futures
+        let future: Vec<Vec3> = futures
             .hypotheses
             .get(futures.best())
             .cloned()
             .unwrap_or_else(|| vec![*input.target_history.last().unwrap_or(&Vec3::zeros()); h]);
+        let reference = lagged_reference(input.target_history, &future, input.dt, self.standoff);
         let cylinders = fit_cylinders(input.obstacles, -input.frame.origin.z);
         let prob = Problem {
             v0: input.uav.velocity,
@@ -148,7 +170,6 @@ impl Planner for FutureMpc {
             z_star: input.limits.altitude,
             z_lo: input.limits.z_min,
             z_hi: input.limits.z_max,
-            standoff: self.standoff,
             d_safe: self.d_safe,
             r_hit: self.uav_radius + 0.05,
         };

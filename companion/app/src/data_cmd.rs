@@ -1,0 +1,211 @@
+//! `companion data`: expert demonstrations for training (issue 3, item 1).
+//!
+//! Writes `<out>/scenes/<scene id>.jsonl` (one record per line, schema fafp.expert.v1, every
+//! planner's records of that scene), `<out>/split.json` (80/10/10 by scene id, seed 0) and
+//! `<out>/manifest.json`. Resumable: a scene file that exists and holds records of every requested
+//! planner is kept; files are written under a temporary name and renamed when complete.
+use crate::clock::WallClock;
+use crate::missions;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use fafp_core::expert::dataset::{pool, split_scenes, training_mission, PoolEntry, SPLIT_SEED, TRAIN_EPISODE_SEED};
+use fafp_core::expert::episode::expert_episode;
+use fafp_core::expert::follow::ExpertConfig;
+use fafp_core::expert::PlannerKind;
+use fafp_core::mission::Mission;
+use fafp_core::rollout::EpisodeContext;
+use fafp_core::scene::generate_candidate;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct DataArgs {
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenes in the pool (round robin over the missions).
+    #[arg(long, default_value_t = 300)]
+    pub scenes: usize,
+    /// Expert planners, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "rrtstar,rrtconnect,bitstar,prmstar")]
+    pub planners: Vec<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Episode seed of the training scene pool (must differ from the benchmark's 123).
+    #[arg(long, default_value_t = TRAIN_EPISODE_SEED)]
+    pub seed: u64,
+    /// Mission TOML files (default: the embedded ID forest missions).
+    #[arg(long)]
+    pub mission: Vec<PathBuf>,
+    /// States per rollout (default: the mission's replans, 25).
+    #[arg(long)]
+    pub replans: Option<usize>,
+}
+
+/// Per-planner tallies.
+#[derive(Default, Clone)]
+struct Tally {
+    records: usize,
+    success: usize,
+    seconds: f64,
+}
+
+enum Outcome {
+    Written(BTreeMap<String, Tally>),
+    Kept(BTreeMap<String, Tally>),
+    Skipped(String),
+}
+
+/// The fields of a record the resume check and the summary need.
+#[derive(Deserialize)]
+struct RecordHead {
+    planner: String,
+    success: bool,
+    plan_seconds: f64,
+}
+
+/// Tallies of an existing scene file, or None if it is unreadable or misses a planner.
+fn existing(path: &Path, planners: &[PlannerKind]) -> Option<BTreeMap<String, Tally>> {
+    let f = std::fs::File::open(path).ok()?;
+    let mut t: BTreeMap<String, Tally> = BTreeMap::new();
+    for line in std::io::BufReader::new(f).lines() {
+        let h: RecordHead = serde_json::from_str(&line.ok()?).ok()?;
+        let e = t.entry(h.planner).or_default();
+        e.records += 1;
+        e.success += h.success as usize;
+        e.seconds += h.plan_seconds;
+    }
+    planners.iter().all(|p| t.contains_key(p.name())).then_some(t)
+}
+
+fn run_scene(e: &PoolEntry, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path) -> Result<Outcome> {
+    let path = dir.join(format!("{}.jsonl", e.id));
+    if let Some(t) = existing(&path, planners) {
+        return Ok(Outcome::Kept(t));
+    }
+    let scene = match generate_candidate(m, e.candidate) {
+        Ok(s) => s,
+        Err(err) => return Ok(Outcome::Skipped(err.to_string())),
+    };
+    let ctx = EpisodeContext::new(&scene);
+    let clock = WallClock::new();
+    let tmp = dir.join(format!("{}.jsonl.tmp", e.id));
+    let f = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let mut w = BufWriter::new(f);
+    let mut tally: BTreeMap<String, Tally> = BTreeMap::new();
+    for &k in planners {
+        let t = tally.entry(k.name().to_string()).or_default();
+        for rec in expert_episode(&ctx, m, &e.id, k, cfg, &clock) {
+            t.records += 1;
+            t.success += rec.success as usize;
+            t.seconds += rec.plan_seconds;
+            serde_json::to_writer(&mut w, &rec)?;
+            w.write_all(b"\n")?;
+        }
+    }
+    w.into_inner().map_err(|e| e.into_error()).and_then(|f| f.sync_all()).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("renaming {} → {}", tmp.display(), path.display()))?;
+    Ok(Outcome::Written(tally))
+}
+
+pub fn run(a: DataArgs) -> Result<()> {
+    let base = if a.mission.is_empty() { missions::suite("id")? } else { a.mission.iter().map(|p| missions::load_file(p)).collect::<Result<_>>()? };
+    let mut ms: Vec<Mission> = base.iter().map(|m| training_mission(m, a.seed)).collect::<std::result::Result<_, _>>()?;
+    if let Some(r) = a.replans {
+        if r == 0 {
+            bail!("--replans must be >= 1");
+        }
+        for m in &mut ms {
+            m.rollout.max_replans = r;
+        }
+    }
+    let planners: Vec<PlannerKind> = a
+        .planners
+        .iter()
+        .map(|n| PlannerKind::from_name(n).with_context(|| format!("unknown planner `{n}` (available: rrtstar, rrtconnect, bitstar, prmstar)")))
+        .collect::<Result<_>>()?;
+    if planners.is_empty() {
+        bail!("--planners is empty");
+    }
+    if let Some(t) = a.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
+    }
+    let dir = a.out.join("scenes");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let cfg = ExpertConfig::default();
+    let entries = pool(&ms, a.scenes);
+    let started = std::time::Instant::now();
+    let bar = ProgressBar::new(entries.len() as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} scenes  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let outcomes: Vec<(String, Outcome)> = entries
+        .par_iter()
+        .map(|e| {
+            let o = run_scene(e, &ms[e.mission], &planners, &cfg, &dir);
+            bar.inc(1);
+            o.map(|o| (e.id.clone(), o))
+        })
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+
+    let (mut new_t, mut all_t) = (BTreeMap::<String, Tally>::new(), BTreeMap::<String, Tally>::new());
+    let (mut ids, mut skipped, mut kept) = (vec![], vec![], 0usize);
+    for (id, o) in &outcomes {
+        let (t, fresh) = match o {
+            Outcome::Written(t) => (t, true),
+            Outcome::Kept(t) => {
+                kept += 1;
+                (t, false)
+            }
+            Outcome::Skipped(why) => {
+                skipped.push(serde_json::json!({ "id": id, "reason": why }));
+                continue;
+            }
+        };
+        ids.push(id.clone());
+        for (p, x) in t {
+            for acc in if fresh { vec![&mut new_t, &mut all_t] } else { vec![&mut all_t] } {
+                let e = acc.entry(p.clone()).or_default();
+                e.records += x.records;
+                e.success += x.success;
+                e.seconds += x.seconds;
+            }
+        }
+    }
+    let split = split_scenes(&ids, SPLIT_SEED);
+    std::fs::write(a.out.join("split.json"), serde_json::to_string_pretty(&split)?).context("writing split.json")?;
+    let per_planner: serde_json::Map<String, serde_json::Value> = all_t
+        .iter()
+        .map(|(p, t)| (p.clone(), serde_json::json!({ "records": t.records, "success": t.success, "success_rate": t.success as f64 / t.records.max(1) as f64, "mean_plan_seconds": t.seconds / t.records.max(1) as f64 })))
+        .collect();
+    let new_records: usize = new_t.values().map(|t| t.records).sum();
+    let manifest = serde_json::json!({
+        "schema": fafp_core::expert::episode::RECORD_SCHEMA,
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+        "scene_seed": a.seed,
+        "split_seed": SPLIT_SEED,
+        "missions": ms.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
+        "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "scenes": ids.len(),
+        "skipped": skipped,
+        "split": { "train": split.train.len(), "val": split.val.len(), "test": split.test.len() },
+        "per_planner": per_planner,
+        "config": format!("{cfg:?}"),
+        "last_run": { "wall_seconds": wall, "threads": rayon::current_num_threads(), "new_records": new_records, "records_per_second": new_records as f64 / wall.max(1e-9) },
+    });
+    std::fs::write(a.out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?).context("writing manifest.json")?;
+
+    println!("expert data in {} — {} scenes ({} kept from an earlier run, {} skipped candidates)", a.out.display(), ids.len(), kept, skipped.len());
+    println!("split (seed {SPLIT_SEED}): {} train / {} val / {} test", split.train.len(), split.val.len(), split.test.len());
+    println!("{:<12} {:>8} {:>8} {:>9} {:>12}", "planner", "records", "success", "rate", "mean plan s");
+    for (p, t) in &all_t {
+        println!("{:<12} {:>8} {:>8} {:>8.1}% {:>12.4}", p, t.records, t.success, 100.0 * t.success as f64 / t.records.max(1) as f64, t.seconds / t.records.max(1) as f64);
+    }
+    println!("this run: {new_records} new records in {wall:.1} s on {} threads = {:.1} records/s", rayon::current_num_threads(), new_records as f64 / wall.max(1e-9));
+    Ok(())
+}

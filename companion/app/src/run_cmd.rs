@@ -1,0 +1,149 @@
+//! `companion run`: argument parsing and wiring only; the runtime lives in `fafp-runtime`.
+use crate::registry;
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use fafp_core::mission::Mission;
+use fafp_runtime::config::{CompanionConfig, Overrides};
+use fafp_runtime::Companion;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Args)]
+#[command(after_long_help = "Fly the target-following planner on a PX4 vehicle.
+
+Inputs over Zenoh: <prefix>/target/track (JSON) and <prefix>/lidar/points (foxglove.PointCloud).
+Vehicle over MAVLink 2: HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE in; 1 Hz HEARTBEAT (onboard
+controller, component 191), COMMAND_LONG and 20 Hz SET_POSITION_TARGET_LOCAL_NED out.
+Handshake: wait for the autopilot heartbeat → stream hold setpoints ≥ 1 s → arm → DO_SET_MODE
+OFFBOARD, confirmed from the heartbeat → climb to the mission altitude → follow the plan.
+Stale target (> 1 s) or lidar (> 0.5 s) → hold. Leaving OFFBOARD is not fought (configurable).
+SIGINT/SIGTERM: hold, optional land, finalise the MCAP log, exit 0; a second signal exits at once.
+Monitoring out: <prefix>/status, <prefix>/setpoint (JSON), <prefix>/plan (foxglove.PosesInFrame).
+Full reference: docs/INTERFACES.md, section \"companion run\"; every config key: mission_configs/companion.toml.")]
+pub struct RunArgs {
+    /// Runtime config TOML (strict; default: built-in defaults = mission_configs/companion.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Mission TOML (rollout: horizon, dt, history, k_exec, R_obs, M; uav: limits, altitude band; target.altitude).
+    /// Optional with --scene: then mission_configs/<scene.mission>.toml (cwd or next to the scene).
+    #[arg(long, required_unless_present = "scene")]
+    mission: Option<PathBuf>,
+    /// Scene JSON (`companion scene` output): home_enu defaults to (uav_start.x, uav_start.y, 0) and the
+    /// mission to the scene's. Only the start pose and mission name are read — obstacles are never used.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Output directory: the flight log goes to DIR/flight.mcap unless --log is given.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// MAVLink URL: udpin:HOST:PORT (bind, reply to sender; default udpin:0.0.0.0:14540) or udpout:HOST:PORT.
+    #[arg(long)]
+    mavlink: Option<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable; replaces the config's list).
+    #[arg(long = "zenoh-listen")]
+    zenoh_listen: Vec<String>,
+    /// Zenoh endpoint to connect to (repeatable; replaces the config's list).
+    #[arg(long = "zenoh-connect")]
+    zenoh_connect: Vec<String>,
+    /// Zenoh mode: peer or client.
+    #[arg(long = "zenoh-mode")]
+    zenoh_mode: Option<String>,
+    /// Zenoh key prefix (default fafp/uav0).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// PX4 home (local-NED origin) in the scene ENU frame: x,y,z metres.
+    #[arg(long = "home-enu", value_parser = parse_vec3, allow_hyphen_values = true)]
+    home_enu: Option<[f32; 3]>,
+    /// MCAP flight log path.
+    #[arg(long)]
+    log: Option<String>,
+    /// Planner name (overrides the config's `planner`).
+    #[arg(long)]
+    planner: Option<String>,
+}
+
+fn parse_vec3(s: &str) -> std::result::Result<[f32; 3], String> {
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>().map_err(|e| format!("`{x}`: {e}"))).collect::<std::result::Result<_, _>>()?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!("expected x,y,z (three finite numbers), got `{s}`")),
+    }
+}
+
+/// (home_enu, mission name) from a scene file.
+fn read_scene(p: &PathBuf) -> Result<([f32; 3], String)> {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+        .with_context(|| format!("scene {}", p.display()))?;
+    let pos = &v["uav_start"]["position"];
+    let (x, y) = (pos[0].as_f64(), pos[1].as_f64());
+    let (Some(x), Some(y)) = (x, y) else { return Err(anyhow!("scene {}: no uav_start.position", p.display())) };
+    let name = v["mission"].as_str().ok_or_else(|| anyhow!("scene {}: no mission name", p.display()))?;
+    Ok(([x as f32, y as f32, 0.0], name.to_string()))
+}
+
+fn find_mission(name: &str, scene: &std::path::Path) -> Result<PathBuf> {
+    let file = format!("{name}.toml");
+    let mut candidates = vec![PathBuf::from("mission_configs").join(&file)];
+    for dir in scene.ancestors().skip(1) {
+        candidates.push(dir.join("mission_configs").join(&file));
+    }
+    candidates.into_iter().find(|c| c.is_file()).ok_or_else(|| anyhow!("mission `{name}` of the scene not found under mission_configs/; pass --mission"))
+}
+
+pub fn run(mut a: RunArgs) -> Result<()> {
+    if let Some(scene) = &a.scene {
+        let (home, name) = read_scene(scene)?;
+        a.home_enu.get_or_insert(home);
+        if a.mission.is_none() {
+            a.mission = Some(find_mission(&name, scene)?);
+        }
+    }
+    if let (None, Some(out)) = (&a.log, &a.out) {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        a.log = Some(out.join("flight.mcap").to_string_lossy().into_owned());
+    }
+    let mission_path = a.mission.clone().ok_or_else(|| anyhow!("--mission is required"))?;
+    let base = match &a.config {
+        Some(p) => CompanionConfig::from_toml(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+            .with_context(|| format!("config {}", p.display()))?,
+        None => CompanionConfig::default(),
+    };
+    let cfg = base
+        .apply(Overrides {
+            mavlink_url: a.mavlink,
+            zenoh_mode: a.zenoh_mode,
+            zenoh_connect: a.zenoh_connect,
+            zenoh_listen: a.zenoh_listen,
+            prefix: a.prefix,
+            home_enu: a.home_enu,
+            log_path: a.log,
+            planner: a.planner,
+        })
+        .context("command-line overrides")?;
+    let mission_text = std::fs::read_to_string(&mission_path).with_context(|| format!("reading {}", mission_path.display()))?;
+    let mission = Mission::from_toml(&mission_text).with_context(|| format!("mission {}", mission_path.display()))?;
+    let planner = registry::make_planner(&cfg.planner)?;
+    let predictor = registry::make_predictor();
+    eprintln!("companion run: planner {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",
+        cfg.planner, cfg.mavlink.url, cfg.zenoh.mode, cfg.zenoh.listen, cfg.zenoh.connect, cfg.zenoh.prefix, cfg.home_enu,
+        if cfg.log.path.is_empty() { "off" } else { &cfg.log.path });
+    let comp = Companion::start(cfg, mission, planner, predictor).context("starting the runtime")?;
+    let stop = comp.stop_flag();
+    let again = Arc::new(AtomicBool::new(false));
+    ctrlc::set_handler(move || {
+        if again.swap(true, Ordering::SeqCst) {
+            eprintln!("companion: second signal, exiting now (log not finalised)");
+            std::process::exit(130);
+        }
+        eprintln!("companion: stop requested (hold, then exit; signal again to exit at once)");
+        stop.store(true, Ordering::SeqCst);
+    })
+    .map_err(|e| anyhow!("installing the signal handler: {e}"))?;
+    while !comp.finished() {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let summary = comp.join().context("shutting down")?;
+    eprintln!("companion: done; log counts {:?}", summary.log_counts);
+    Ok(())
+}

@@ -1,0 +1,209 @@
+//! Expert records along a closed-loop rollout of the expert itself.
+//!
+//! States: the UAV starts at the scene's start and, at every replan of the benchmark protocol
+//! (t = r·K_exec·Δt), the expert plans and its first K_exec waypoints are executed exactly as
+//! `rollout::run_episode` executes a plan — so the recorded states are the ones an expert-driven
+//! UAV visits (the behaviour-cloning distribution), not synthetic offsets. A failed replan
+//! continues the previous plan as the benchmark does; the rollout stops at a hard collision.
+//! The observation is built by `rollout::observe` on `rollout::target_history_world`, the same
+//! calls the benchmark makes, so a record holds exactly what a planner sees.
+use super::follow::{plan_follow, ExpertConfig, FollowProblem};
+use super::timing::DynLimits;
+use super::PlannerKind;
+use crate::mission::Mission;
+use crate::rng::{hash_str, Rng};
+use crate::rollout::{observe, target_history_world, Clock, EpisodeContext, UavState};
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+pub const RECORD_SCHEMA: &str = "fafp.expert.v1";
+
+/// Target samples before "now" given to the follow-point search (6 s at Δt = 0.2 s).
+const PAST_SAMPLES: usize = 30;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameRecord {
+    /// World position of the ego origin (the UAV) and yaw of the ego x axis (rad).
+    pub origin: [f32; 3],
+    pub yaw: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateRecord {
+    pub position: [f32; 3],
+    pub velocity: [f32; 3],
+    pub acceleration: [f32; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsRecord {
+    pub max_speed: f32,
+    pub max_accel: f32,
+    pub z_min: f32,
+    pub z_max: f32,
+    pub altitude: f32,
+}
+
+/// One JSONL line. Vectors are in the ego frame of `frame` unless named otherwise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpertRecord {
+    pub schema: String,
+    pub scene_id: String,
+    pub mission: String,
+    pub candidate: usize,
+    pub scene_seed: u64,
+    pub planner: String,
+    pub replan: usize,
+    /// Episode time of this state (s).
+    pub t: f32,
+    pub dt: f32,
+    /// Final waypoints collision-free with the margin and dynamically feasible.
+    pub success: bool,
+    pub failure: Option<String>,
+    pub frame: FrameRecord,
+    /// Ego UAV state (position is the origin).
+    pub uav_state: StateRecord,
+    pub limits: LimitsRecord,
+    /// L target positions, oldest → newest (the last is the current target).
+    pub target_history: Vec<[f32; 3]>,
+    /// Ground-truth target positions at steps 1..H.
+    pub target_future: Vec<[f32; 3]>,
+    /// Local obstacle points (≤ M) exactly as the planner observes them.
+    pub obstacles: Vec<[f32; 3]>,
+    /// Expert waypoints p_1..p_H (empty when no geometric path was found).
+    pub expert: Vec<[f32; 3]>,
+    /// Smallest obstacle-surface distance along the expert minus the UAV radius (m).
+    pub min_clearance: Option<f32>,
+    /// Length of the smoothed geometric path (m).
+    pub path_length: f32,
+    /// Wall time of the expert (geometric planning + smoothing + timing), s.
+    pub plan_seconds: f64,
+}
+
+fn arr(v: &Vec3) -> [f32; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// All records of one scene for one expert planner. `scene_id` names the scene in the records.
+pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: PlannerKind, cfg: &ExpertConfig, clock: &dyn Clock) -> Vec<ExpertRecord> {
+    let scene = ctx.scene;
+    let r = &mission.rollout;
+    let track = &scene.target;
+    let mut uav = UavState { position: Vec3::from(scene.uav_start.position), velocity: Vec3::from(scene.uav_start.velocity), acceleration: Vec3::zeros() };
+    let mut yaw = scene.uav_start.yaw;
+    let limits = DynLimits { max_speed: mission.uav.max_speed, max_accel: mission.uav.max_accel, dt: r.dt, horizon: r.horizon };
+    let mut planner = kind.make();
+    let mut fallback: Vec<Vec3> = vec![];
+    let mut out = Vec::with_capacity(r.max_replans);
+    for replan in 0..r.max_replans {
+        let t = (replan * r.k_exec) as f32 * r.dt;
+        let (i_now, history_world) = target_history_world(track, t, r.history);
+        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        let frame = obs.frame;
+        yaw = frame.yaw;
+        let first = i_now.saturating_sub(PAST_SAMPLES);
+        let target_path: Vec<Vec3> = (first..=i_now + r.horizon).map(|i| track.pos(i)).collect();
+        let prob = FollowProblem {
+            field: &ctx.field,
+            arena_min: [scene.bounds.min[0], scene.bounds.min[1]],
+            arena_max: [scene.bounds.max[0], scene.bounds.max[1]],
+            uav_radius: scene.uav_radius,
+            p0: uav.position,
+            v0: uav.velocity,
+            target_path: &target_path,
+            now: i_now - first,
+            z_band: mission.uav.altitude_band,
+            limits,
+        };
+        let mut rng = Rng::derive(scene.seed, &[hash_str(&scene.mission), scene.candidate as u64, hash_str(kind.name()), replan as u64]);
+        let started = clock.now_secs();
+        let plan = plan_follow(&prob, cfg, planner.as_mut(), &mut rng);
+        let plan_seconds = clock.now_secs() - started;
+        out.push(ExpertRecord {
+            schema: RECORD_SCHEMA.into(),
+            scene_id: scene_id.into(),
+            mission: scene.mission.clone(),
+            candidate: scene.candidate,
+            scene_seed: scene.seed,
+            planner: kind.name().into(),
+            replan,
+            t,
+            dt: r.dt,
+            success: plan.success,
+            failure: plan.failure.clone(),
+            frame: FrameRecord { origin: arr(&frame.origin), yaw: frame.yaw },
+            uav_state: StateRecord { position: arr(&obs.uav.position), velocity: arr(&obs.uav.velocity), acceleration: arr(&obs.uav.acceleration) },
+            limits: LimitsRecord { max_speed: obs.limits.max_speed, max_accel: obs.limits.max_accel, z_min: obs.limits.z_min, z_max: obs.limits.z_max, altitude: obs.limits.altitude },
+            target_history: obs.history.iter().map(arr).collect(),
+            target_future: (1..=r.horizon).map(|k| arr(&frame.point_to_ego(&track.pos(i_now + k)))).collect(),
+            obstacles: obs.obstacles.iter().map(arr).collect(),
+            expert: plan.waypoints.iter().map(|p| arr(&frame.point_to_ego(p))).collect(),
+            min_clearance: plan.min_clearance.is_finite().then_some(plan.min_clearance),
+            path_length: super::space::path_length(&plan.path),
+            plan_seconds,
+        });
+        let world: Vec<Vec3> = if plan.success {
+            plan.waypoints
+        } else {
+            let mut f: Vec<Vec3> = fallback.iter().skip(r.k_exec).copied().collect();
+            f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
+            f
+        };
+        // Execute the first K_exec waypoints as run_episode does (finite-difference state).
+        let (mut prev, mut prev_v) = (uav.position, uav.velocity);
+        let mut hit = false;
+        for q in world.iter().take(r.k_exec) {
+            hit |= ctx.field.segment_collides(&prev, q, scene.uav_radius, r.check_step);
+            let v = (q - prev) / r.dt;
+            uav.acceleration = (v - prev_v) / r.dt;
+            prev_v = v;
+            prev = *q;
+        }
+        uav.position = prev;
+        uav.velocity = prev_v;
+        fallback = world;
+        if hit {
+            break;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rollout::FrozenClock;
+    use crate::scene::generate_episode;
+
+    #[test]
+    fn records_match_the_protocol_and_are_deterministic() {
+        let text = crate::mission::tests::MIN.replace("name = \"t\"", "name = \"expert_unit\"\nepisodes = 1");
+        let mut m = Mission::from_toml(&text).unwrap();
+        m.rollout.max_replans = 3;
+        let scene = generate_episode(&m, 0).unwrap();
+        let ctx = EpisodeContext::new(&scene);
+        let cfg = ExpertConfig::default();
+        let a = expert_episode(&ctx, &m, "s0", PlannerKind::RrtConnect, &cfg, &FrozenClock);
+        assert_eq!(a.len(), 3);
+        for rec in &a {
+            assert_eq!((rec.target_history.len(), rec.target_future.len()), (16, 64));
+            assert!(rec.obstacles.len() <= 256);
+            assert!(rec.success, "{:?}", rec.failure);
+            assert_eq!(rec.expert.len(), 64);
+            assert!(rec.min_clearance.unwrap() >= cfg.margin - 1e-4);
+            // Follows: ends within a few metres of the target's final position.
+            let (e, f) = (Vec3::from(rec.expert[63]), Vec3::from(rec.target_future[63]));
+            assert!((e - f).xy().norm() < 5.0, "end {} m from target", (e - f).xy().norm());
+        }
+        // Second state was reached by executing the first plan's prefix.
+        assert!(Vec3::from(a[1].frame.origin) != Vec3::from(a[0].frame.origin));
+        let b = expert_episode(&ctx, &m, "s0", PlannerKind::RrtConnect, &cfg, &FrozenClock);
+        assert_eq!(a, b);
+        let line = serde_json::to_string(&a[0]).unwrap();
+        assert_eq!(serde_json::from_str::<ExpertRecord>(&line).unwrap(), a[0]);
+    }
+}

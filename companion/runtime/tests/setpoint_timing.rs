@@ -1,0 +1,82 @@
+//! Setpoint timing at the receiving peer over 60 s with the planner replanning back to back
+//! (Future-MPC, period 0.05 s so it never idles). Ignored by default (60 s); run with
+//! `cargo test -p fafp-runtime --test setpoint_timing -- --ignored --nocapture`
+//! (`FAFP_TIMING_S` changes the duration). Figures go to docs/BENCHMARKS.md "Setpoint timing".
+use fafp_core::mission::Mission;
+use fafp_runtime::codec::cloud::encode_cloud;
+use fafp_runtime::config::{CompanionConfig, Overrides};
+use fafp_runtime::fake_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
+use fafp_runtime::Companion;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use zenoh::Wait;
+
+fn unix() -> f64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
+}
+
+#[test]
+#[ignore = "60 s measurement; see docs/BENCHMARKS.md"]
+fn setpoint_interval_jitter_with_planner_running() {
+    let secs: f64 = std::env::var("FAFP_TIMING_S").ok().and_then(|s| s.parse().ok()).unwrap_or(60.0);
+    let mav = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let zport = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let mut cfg = CompanionConfig::default()
+        .apply(Overrides {
+            mavlink_url: Some(format!("udpin:127.0.0.1:{mav}")),
+            zenoh_listen: vec![format!("tcp/127.0.0.1:{zport}")],
+            prefix: Some("timing".into()),
+            planner: Some("future-mpc".into()),
+            ..Default::default()
+        })
+        .unwrap();
+    cfg.planning.period_s = 0.05;
+    cfg.offboard.stop_hold_s = 0.0;
+    let m = Mission::from_toml(include_str!("../../../mission_configs/id_forest_medium.toml")).unwrap();
+    let planner = fafp_core::planners::make(&cfg.planner).unwrap();
+    let comp = Companion::start(cfg, m, planner, Box::new(fafp_core::predictor::ConstantVelocityPredictor::default())).unwrap();
+    let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let mut zc = zenoh::Config::default();
+    zc.insert_json5("mode", r#""peer""#).unwrap();
+    zc.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    zc.insert_json5("connect/endpoints", &format!(r#"["tcp/127.0.0.1:{zport}"]"#)).unwrap();
+    let z = zenoh::open(zc).wait().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    // A ring of pillar points around the UAV so the MPC has obstacles to work on.
+    let ring: Vec<[f32; 3]> = (0..400).map(|i| {
+        let a = i as f32 * 0.0157 * 4.0;
+        [5.0 * a.cos(), 5.0 * a.sin(), (i % 10) as f32 * 0.3 - 1.5]
+    }).collect();
+    let start = Instant::now();
+    let mut k = 0;
+    let mut measure_from = None;
+    while start.elapsed().as_secs_f64() < secs + 8.0 {
+        let now = unix();
+        let t = format!(r#"{{"stamp": {now}, "frame": "enu", "position": [{}, 1.0, 2.5], "velocity": [1.0, 0.0, 0.0]}}"#, 4.0 + 0.1 * k as f32);
+        z.put("timing/target/track", t.into_bytes()).wait().unwrap();
+        z.put("timing/lidar/points", encode_cloud(now, [0.0, 0.0, 2.5], [1.0, 0.0, 0.0, 0.0], &ring)).wait().unwrap();
+        k += 1;
+        if measure_from.is_none() && comp.status()["phase"] == "follow" {
+            measure_from = Some(peer.snapshot().setpoints.len());
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let st = comp.status();
+    comp.request_stop();
+    comp.join().unwrap();
+    let rec = peer.stop();
+    let from = measure_from.expect("reached follow");
+    let sp = &rec.setpoints[from..];
+    let span = sp.last().unwrap().t - sp[0].t;
+    let iv = intervals(sp);
+    let (p50, p99, max) = jitter_ms(&iv, 0.05);
+    let replans = st["counters"]["replans"].as_u64().unwrap();
+    println!(
+        "setpoint timing over {span:.1} s following ({} setpoints, {replans} replans, mean replan {:.1} ms, max {:.1} ms): |interval − 50 ms| p50 {p50:.3} ms, p99 {p99:.3} ms, max {max:.3} ms",
+        iv.len(),
+        st["plan"]["mean_latency_s"].as_f64().unwrap() * 1e3,
+        st["plan"]["max_latency_s"].as_f64().unwrap() * 1e3
+    );
+    assert!(span > secs - 10.0);
+    assert!(replans as f64 > span, "planner kept running: {replans} replans");
+    assert!(p99 <= 2.0, "p99 {p99:.3} ms > 2 ms");
+}

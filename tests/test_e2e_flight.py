@@ -1,0 +1,47 @@
+"""End to end: the Python harness (PX4-compatible autopilot + JSBSim vehicle + Zenoh sensors) flies one
+forest-medium FCITL episode with the real Rust `companion run` on loopback."""
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+COMPANION = ROOT / "target" / "release" / "companion"
+
+
+def free_port(kind) -> int:
+    s = socket.socket(socket.AF_INET, kind)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.mark.timeout(240)
+def test_harness_flies_the_rust_companion_collision_free(tmp_path):
+    out = tmp_path / "flight"
+    cmd = [
+        sys.executable, "-m", "sitl_harness", "run",
+        "--mission", str(ROOT / "mission_configs" / "fcitl_id_forest_medium.toml"), "--episode", "0",
+        "--companion", str(COMPANION), "--out", str(out),
+        "--mavlink-port", str(free_port(socket.SOCK_DGRAM)),
+        "--autopilot-port", str(free_port(socket.SOCK_DGRAM)),
+        "--zenoh", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}",
+    ]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=230)
+    result_path = out / "result.json"
+    assert result_path.exists(), f"no result.json\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
+    result = json.loads(result_path.read_text())
+    log = (out / "companion.log").read_text()[-3000:] if (out / "companion.log").exists() else ""
+    assert result["status"] == "ok", f"{result}\ncompanion log tail:\n{log}"
+    m = result["metrics"]
+    assert m["complete"], m
+    assert m["cr"] == 0.0 and m["collision_fraction"] == 0.0, m
+    # It followed the target, not just hovered: safe tracking within 8 m most of the time.
+    assert m["stt@8"] >= 0.5, m
+    assert m["reference_rmse_m"] is not None and m["reference_rmse_m"] < 3.0, m
+    assert (out / "top_view.png").stat().st_size > 0
+    assert (out / "flight.mcap").stat().st_size > 0
