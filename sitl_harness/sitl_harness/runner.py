@@ -5,7 +5,7 @@ Phases (each bounded by a timeout, everything torn down in `finally`):
 2. start the vehicle (internal JSBSim autopilot, or telemetry from an external PX4), the Zenoh
    publishers and the companion process;
 3. wait until the vehicle is armed, in OFFBOARD and within `ready_alt_tol` of flight altitude;
-4. play the target track in real time from t0 and run for replans*k_exec*dt seconds;
+4. send the target history [t0, 0) at once (stamped in the past), play the track in real time from 0 and run for replans*k_exec*dt seconds;
 5. stop the companion, then everything else; write result.json, truth.mcap and top_view.png.
 """
 
@@ -245,9 +245,11 @@ class Runner:
                 return "not_ready", (f"vehicle not armed in OFFBOARD within {cfg.ready_alt_tol_m} m of "
                                      f"{scene.flight_altitude} m after {cfg.ready_timeout_s} s")
             time.sleep(0.05)
-        self.clock.start(scene.target_t0)
+        # Rollout t = 0 is now: the sensors send the target's history window first (stamped in the
+        # past), so the companion starts from the benchmark's start state.
+        self.clock.start(0.0)
         self.wall_zero = self.clock.wall_zero
-        self.event("episode_start", t0=scene.target_t0, wall_zero=self.wall_zero)
+        self.event("episode_start", t0=scene.target_t0, history_backfilled=True, wall_zero=self.wall_zero)
         end = self.wall_zero + scene.duration
         while time.time() < end:
             self._collect(vehicle)

@@ -54,7 +54,9 @@ class SensorPublisher:
     """Publishes `<prefix>/target/track` and `<prefix>/lidar/points` at fixed rates.
 
     `truth()` returns the vehicle's (position ENU, yaw ENU) or None. Target samples start once the
-    episode clock is set, from rollout time t0; lidar scans run from the start. Latency delays the
+    episode clock is set: first the history window [t0, t) at once, stamped at the times they were
+    observed (as if the companion had been watching the target already, exactly the benchmark's
+    start state), then in real time; lidar scans run from the start. Latency delays the
     send, never the `stamp`, so the companion sees it as input age.
     """
 
@@ -85,6 +87,7 @@ class SensorPublisher:
         seq = 0
         next_track = next_lidar = time.time()
         t_stop = self.scene.duration + 5.0 * self.scene.dt
+        backfilled = False
         while not self._stop.is_set():
             now = time.time()
             if now >= next_lidar:
@@ -100,6 +103,14 @@ class SensorPublisher:
             if now >= next_track:
                 next_track = max(next_track + self.target_period, now - self.target_period)
                 t = self.clock.rollout_time(now)
+                if t is not None and not backfilled:
+                    backfilled = True
+                    for tk in np.arange(self.scene.target_t0, t, self.target_period):
+                        p, v = observe(self.scene, float(tk), self.profile.target_pos_noise_m,
+                                       self.profile.target_vel_noise_mps, self.rng)
+                        heapq.heappush(queue, (now + self.target_latency, seq, "track",
+                                               encode_track(now - (t - float(tk)), p, v)))
+                        seq += 1
                 if t is not None and self.scene.target_t0 <= t <= t_stop:
                     p, v = observe(self.scene, t, self.profile.target_pos_noise_m,
                                    self.profile.target_vel_noise_mps, self.rng)

@@ -47,7 +47,9 @@ def test_companion_dying_ends_run_and_failsafe_holds(tmp_path, fixture_scene_pat
     fv = result["final_vehicle"]
     assert fv["armed"] and fv["main_mode"] == 3 and not fv["landed"]     # POSCTL hold, still flying
     assert abs(fv["position_enu"][2] - 2.5) < 0.5
-    assert result["metrics"]["complete"] is False
+    died = [e for e in result["events"] if e["event"] == "companion_died"]
+    start = [e for e in result["events"] if e["event"] == "episode_start"][0]
+    assert died and died[0]["stamp"] < start["wall_zero"] + 4.0     # during the 4 s fixture episode
 
 
 def test_bad_scene_refused_naming_field(tmp_path, fixture_scene_path):

@@ -8,7 +8,7 @@ use crate::clock::WallClock;
 use crate::missions;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use fafp_core::expert::dataset::{pool, split_scenes, training_mission, PoolEntry, SPLIT_SEED, TRAIN_EPISODE_SEED};
+use fafp_core::expert::dataset::{first_effective, mission_quota, scene_id, split_scenes, training_mission, SPLIT_SEED, TRAIN_EPISODE_SEED};
 use fafp_core::expert::episode::expert_episode;
 use fafp_core::expert::follow::ExpertConfig;
 use fafp_core::expert::PlannerKind;
@@ -27,7 +27,7 @@ pub struct DataArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Scenes in the pool (round robin over the missions).
+    /// Scenes in the pool (split evenly over the missions; skipped generator candidates do not count).
     #[arg(long, default_value_t = 300)]
     pub scenes: usize,
     /// Expert planners, comma separated.
@@ -58,7 +58,13 @@ struct Tally {
 enum Outcome {
     Written(BTreeMap<String, Tally>),
     Kept(BTreeMap<String, Tally>),
-    Skipped(String),
+}
+
+/// One scene to produce: its id, mission index and generator candidate.
+struct Job {
+    id: String,
+    mission: usize,
+    candidate: usize,
 }
 
 /// The fields of a record the resume check and the summary need.
@@ -83,15 +89,12 @@ fn existing(path: &Path, planners: &[PlannerKind]) -> Option<BTreeMap<String, Ta
     planners.iter().all(|p| t.contains_key(p.name())).then_some(t)
 }
 
-fn run_scene(e: &PoolEntry, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path) -> Result<Outcome> {
+fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path) -> Result<Outcome> {
     let path = dir.join(format!("{}.jsonl", e.id));
     if let Some(t) = existing(&path, planners) {
         return Ok(Outcome::Kept(t));
     }
-    let scene = match generate_candidate(m, e.candidate) {
-        Ok(s) => s,
-        Err(err) => return Ok(Outcome::Skipped(err.to_string())),
-    };
+    let scene = generate_candidate(m, e.candidate).with_context(|| format!("scene {}", e.id))?;
     let ctx = EpisodeContext::new(&scene);
     let clock = WallClock::new();
     let tmp = dir.join(format!("{}.jsonl.tmp", e.id));
@@ -138,8 +141,23 @@ pub fn run(a: DataArgs) -> Result<()> {
     let dir = a.out.join("scenes");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let cfg = ExpertConfig::default();
-    let entries = pool(&ms, a.scenes);
     let started = std::time::Instant::now();
+    // Which candidates are effective scenes (an existing file says so without regenerating).
+    eprintln!("selecting {} scenes from {} missions…", a.scenes, ms.len());
+    let chosen = ms
+        .par_iter()
+        .enumerate()
+        .map(|(mi, m)| first_effective(m, mission_quota(a.scenes, ms.len(), mi), |c| dir.join(format!("{}.jsonl", scene_id(&m.name, m.episode_seed, c))).exists()))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let mut entries = vec![];
+    let mut skipped = vec![];
+    for (mi, (found, skips)) in chosen.iter().enumerate() {
+        let m = &ms[mi];
+        entries.extend(found.iter().map(|&c| Job { id: scene_id(&m.name, m.episode_seed, c), mission: mi, candidate: c }));
+        skipped.extend(skips.iter().map(|(c, why)| serde_json::json!({ "id": scene_id(&m.name, m.episode_seed, *c), "reason": why })));
+    }
+    // Interleave the missions so progress (and an interrupted run) covers every density.
+    entries.sort_by_key(|e| (e.candidate, e.mission));
     let bar = ProgressBar::new(entries.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} scenes  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
     let outcomes: Vec<(String, Outcome)> = entries
@@ -154,17 +172,13 @@ pub fn run(a: DataArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
 
     let (mut new_t, mut all_t) = (BTreeMap::<String, Tally>::new(), BTreeMap::<String, Tally>::new());
-    let (mut ids, mut skipped, mut kept) = (vec![], vec![], 0usize);
+    let (mut ids, mut kept) = (vec![], 0usize);
     for (id, o) in &outcomes {
         let (t, fresh) = match o {
             Outcome::Written(t) => (t, true),
             Outcome::Kept(t) => {
                 kept += 1;
                 (t, false)
-            }
-            Outcome::Skipped(why) => {
-                skipped.push(serde_json::json!({ "id": id, "reason": why }));
-                continue;
             }
         };
         ids.push(id.clone());

@@ -1,13 +1,14 @@
 //! The training scene pool and its split.
 //!
-//! Pool: candidates of the ID forest missions generated with `TRAIN_EPISODE_SEED` instead of the
-//! benchmark's episode seed (123), so no training scene is a benchmark episode. Scene k of a pool of
-//! N is candidate k / n_missions of mission k mod n_missions (round robin, so every density is
-//! equally represented); a candidate whose target route fails is skipped and produces no scene.
+//! Pool: scenes of the ID forest missions generated with `TRAIN_EPISODE_SEED` instead of the
+//! benchmark's episode seed (123), so no training scene is a benchmark episode. A pool of N takes
+//! the first N/3 effective candidates of each mission (every density equally represented); a
+//! candidate whose target route fails is skipped exactly as the benchmark generator skips it.
 //! Split: scene ids shuffled with `SPLIT_SEED` and cut 80/10/10 into train/val/test.
 use crate::error::{CoreError, Result};
 use crate::mission::Mission;
 use crate::rng::Rng;
+use crate::scene::generate_candidate;
 use serde::{Deserialize, Serialize};
 
 pub const TRAIN_EPISODE_SEED: u64 = 0;
@@ -31,25 +32,36 @@ pub fn scene_id(mission: &str, seed: u64, candidate: usize) -> String {
     format!("{mission}-s{seed}-c{candidate:05}")
 }
 
-/// One pool entry: which mission (index) and candidate.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct PoolEntry {
-    pub id: String,
-    pub mission: usize,
-    pub candidate: usize,
+/// Scenes mission `index` of `missions` contributes to a pool of `n` (even split, remainder to the
+/// first missions).
+pub fn mission_quota(n: usize, missions: usize, index: usize) -> usize {
+    if missions == 0 {
+        return 0;
+    }
+    n / missions + usize::from(index < n % missions)
 }
 
-/// The first `n` pool entries over `missions` (already re-seeded), round robin.
-pub fn pool(missions: &[Mission], n: usize) -> Vec<PoolEntry> {
-    if missions.is_empty() {
-        return vec![];
+/// The first `need` effective candidates of `m` (candidate index, in order) and the skipped ones
+/// before them with their reasons. `known(c)` says a candidate is already known to be effective
+/// (e.g. its data file exists), which saves regenerating it.
+pub fn first_effective(m: &Mission, need: usize, known: impl Fn(usize) -> bool) -> Result<(Vec<usize>, Vec<(usize, String)>)> {
+    let (mut found, mut skipped) = (vec![], vec![]);
+    let mut c = 0usize;
+    while found.len() < need {
+        if c >= m.max_candidates.max(need) * 20 {
+            return Err(CoreError::TargetPath(format!("mission `{}`: only {} of {need} scenes after {c} candidates", m.name, found.len())));
+        }
+        if known(c) {
+            found.push(c);
+        } else {
+            match generate_candidate(m, c) {
+                Ok(_) => found.push(c),
+                Err(e) => skipped.push((c, e.to_string())),
+            }
+        }
+        c += 1;
     }
-    (0..n)
-        .map(|k| {
-            let (mi, c) = (k % missions.len(), k / missions.len());
-            PoolEntry { id: scene_id(&missions[mi].name, missions[mi].episode_seed, c), mission: mi, candidate: c }
-        })
-        .collect()
+    Ok((found, skipped))
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -103,15 +115,15 @@ mod tests {
     }
 
     #[test]
-    fn benchmark_seed_is_refused_and_pool_is_round_robin() {
+    fn benchmark_seed_is_refused_and_quotas_add_up() {
         let m = Mission::from_toml(crate::mission::tests::MIN).unwrap();
         assert!(training_mission(&m, m.episode_seed).is_err());
         let t = training_mission(&m, TRAIN_EPISODE_SEED).unwrap();
         assert_eq!(t.episode_seed, TRAIN_EPISODE_SEED);
-        let mut m2 = t.clone();
-        m2.name = "other".into();
-        let p = pool(&[t, m2], 5);
-        assert_eq!(p.iter().map(|e| (e.mission, e.candidate)).collect::<Vec<_>>(), vec![(0, 0), (1, 0), (0, 1), (1, 1), (0, 2)]);
-        assert_eq!(p[3].id, "other-s0-c00001");
+        assert_eq!((0..3).map(|i| mission_quota(301, 3, i)).collect::<Vec<_>>(), vec![101, 100, 100]);
+        assert_eq!(scene_id("m", 0, 1), "m-s0-c00001");
+        // Known-effective candidates are not regenerated.
+        let (found, skipped) = first_effective(&t, 3, |_| true).unwrap();
+        assert_eq!((found, skipped.len()), (vec![0, 1, 2], 0));
     }
 }

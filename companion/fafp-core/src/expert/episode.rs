@@ -80,6 +80,8 @@ pub struct ExpertRecord {
     pub min_clearance: Option<f32>,
     /// Length of the smoothed geometric path (m).
     pub path_length: f32,
+    /// Via-point legs (of H / 16) whose straight line was blocked, so the planner searched.
+    pub searched_legs: usize,
     /// Wall time of the expert (geometric planning + smoothing + timing), s.
     pub plan_seconds: f64,
 }
@@ -144,6 +146,7 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
             expert: plan.waypoints.iter().map(|p| arr(&frame.point_to_ego(p))).collect(),
             min_clearance: plan.min_clearance.is_finite().then_some(plan.min_clearance),
             path_length: super::space::path_length(&plan.path),
+            searched_legs: plan.searched_legs,
             plan_seconds,
         });
         let world: Vec<Vec3> = if plan.success {

@@ -83,6 +83,8 @@ pub struct ExpertPlan {
     pub path: Vec<Vec3>,
     /// Smallest obstacle-surface distance along the waypoints, minus the UAV radius (m).
     pub min_clearance: f32,
+    /// Legs whose straight line was blocked, i.e. where the planner had to search.
+    pub searched_legs: usize,
 }
 
 impl ExpertPlan {
@@ -211,6 +213,7 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
     let Some(legs) = planner.solve_legs(&spaces, &points, rng) else {
         return ExpertPlan::failed("no geometric path");
     };
+    let searched_legs = legs.iter().filter(|l| l.len() > 2).count();
     let mut path = prefix;
     for (leg, space) in legs.iter().zip(&spaces) {
         let short = shortcut(space, &reduce_vertices(space, leg), cfg.shortcut_attempts, rng);
@@ -251,7 +254,7 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
     let waypoints = parameterise(&path, &s_ref, &prob.p0, &prob.v0, &prob.limits);
 
     // Final check: exact count, dynamics, altitude band, dense clearance.
-    let mut plan = ExpertPlan { waypoints, path, ..Default::default() };
+    let mut plan = ExpertPlan { waypoints, path, searched_legs, ..Default::default() };
     let mut min_d = f32::INFINITY;
     let mut prev = prob.p0;
     for q in &plan.waypoints {

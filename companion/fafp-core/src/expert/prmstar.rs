@@ -125,10 +125,15 @@ impl Ord for Entry {
 }
 
 impl PrmStar {
-    /// One roadmap in `space` answering the legs points[0] → points[1] → ….
+    /// One roadmap in `space` answering the legs points[0] → points[1] → …; a leg whose straight
+    /// line is free is answered by it, as the single-query planners do.
     pub fn solve_chain(&self, space: &Space, points: &[Vec3], rng: &mut Rng) -> Option<Vec<Vec<Vec3>>> {
         if points.len() < 2 || !points.iter().all(|p| space.is_valid(p)) {
             return None;
+        }
+        let direct: Vec<bool> = points.windows(2).map(|w| space.motion_valid(&w[0], &w[1])).collect();
+        if direct.iter().all(|d| *d) {
+            return Some(points.windows(2).map(|w| w.to_vec()).collect());
         }
         let mut rm = Roadmap { pts: points.to_vec(), adj: vec![vec![]; points.len()], checked: HashSet::new() };
         let q = points.len();
@@ -139,7 +144,7 @@ impl PrmStar {
             rm.add_samples(space, target.saturating_sub(have), rng);
             rm.connect_new(space, connected);
             connected = rm.pts.len();
-            let legs: Option<Vec<Vec<Vec3>>> = (0..q - 1).map(|i| rm.astar(i, i + 1)).collect();
+            let legs: Option<Vec<Vec<Vec3>>> = (0..q - 1).map(|i| if direct[i] { Some(points[i..=i + 1].to_vec()) } else { rm.astar(i, i + 1) }).collect();
             if legs.is_some() || target >= self.max_nodes {
                 return legs;
             }
@@ -150,9 +155,6 @@ impl PrmStar {
 
 impl GeometricPlanner for PrmStar {
     fn solve(&mut self, space: &Space, start: &Vec3, goal: &Vec3, rng: &mut Rng) -> Option<Vec<Vec3>> {
-        if space.motion_valid(start, goal) && space.is_valid(start) {
-            return Some(vec![*start, *goal]);
-        }
         self.solve_chain(space, &[*start, *goal], rng).and_then(|mut l| l.pop())
     }
 
@@ -163,7 +165,7 @@ impl GeometricPlanner for PrmStar {
             lo = lo.inf(&s.lo);
             hi = hi.sup(&s.hi);
         }
-        let union = Space { lo, hi, ..Space::new(first.field, first.clearance, lo, hi) };
+        let union = Space::new(first.field, first.clearance, lo, hi);
         self.solve_chain(&union, points, rng)
     }
 }
