@@ -18,6 +18,7 @@
 pub mod ego;
 pub mod error;
 pub mod expert;
+pub mod flow;
 pub mod geometry;
 pub mod metrics;
 pub mod mission;

@@ -1,0 +1,275 @@
+//! The flow sampler: linear probability path x_λ = (1−λ)x0 + λx1 on a uniform 12-step schedule,
+//! with the safety mechanism as the only thing that differs between methods.
+//!
+//! Step s (λ → λ'): x̂1 = f(x_λ, λ); then, by [`Safety`]:
+//! - `None`: x̃1 = x̂1;
+//! - `Embedded` (**ours**): x̃1 = RSEPSS(x̂1) at *every* step, and the next state is advanced from
+//!   the repaired candidate: x_{λ'} = x_λ + (λ'−λ)/(1−λ)·(x̃1 − x_λ);
+//! - `PostHoc`: plain sampling, RSEPSS once on the final trajectory;
+//! - `SafeFlow` (flow-matching barrier functions): the flow velocity v = (x̂1 − x_λ)/(1−λ) is
+//!   corrected per waypoint by the closed-form CBF-QP min ‖v'−v‖² s.t. ∇h·v' + α h ≥ 0 with
+//!   h(x) = ‖x − o_nn‖² − d_safe², over the whole horizon, then x_{λ'} = x_λ + (λ'−λ) v';
+//! - `SafeFlowMatcher` (prediction–correction): one-step prediction x = f(x0, 0), then
+//!   `correction_steps` vanishing-time-scaled corrections x ← x + (1−λ_c)·(f(x, λ_c) − x) with
+//!   λ_c = c/(C+1), each correction velocity u projected per waypoint onto the finite-time robust
+//!   barrier ∇h·u ≥ −α·sign(h)|h|^ρ + β (ρ = 0.5, robustness margin β).
+//!
+//! Single-constraint QPs have the closed form v' = v + max(0, −(a·v + b))/‖a‖²·a with a = ∇h.
+use super::rsepss::{rsepss, RsepssConfig};
+use super::Denoiser;
+use crate::error::Result;
+use crate::rng::Rng;
+use crate::rollout::{Planner, PlannerInput};
+use crate::Vec3;
+
+/// Control-barrier parameters shared by the SafeFlow and SafeFlowMatcher baselines.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CbfConfig {
+    pub d_safe: f32,
+    /// Class-K gain α.
+    pub alpha: f32,
+    /// SafeFlowMatcher: finite-time exponent ρ and robustness margin β.
+    pub rho: f32,
+    pub beta: f32,
+    /// SafeFlowMatcher: number of correction steps after the one-step prediction.
+    pub correction_steps: usize,
+}
+
+impl Default for CbfConfig {
+    fn default() -> Self {
+        CbfConfig { d_safe: 0.60, alpha: 4.0, rho: 0.5, beta: 0.05, correction_steps: 3 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Safety {
+    None,
+    Embedded(RsepssConfig),
+    PostHoc(RsepssConfig),
+    SafeFlow(CbfConfig),
+    SafeFlowMatcher(CbfConfig),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SamplerConfig {
+    pub steps: usize,
+    pub safety: Safety,
+}
+
+impl Default for SamplerConfig {
+    fn default() -> Self {
+        SamplerConfig { steps: 12, safety: Safety::None }
+    }
+}
+
+/// Deterministic initial noise x0 for one replan (noise seed × replan index).
+pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput) -> Vec<Vec3> {
+    let mut rng = Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64]);
+    let std = den.noise_std();
+    den.noise_mean(input.horizon)
+        .iter()
+        .map(|m| m + Vec3::new(std.x * rng.normal() as f32, std.y * rng.normal() as f32, std.z * rng.normal() as f32))
+        .collect()
+}
+
+fn nearest<'a>(q: &Vec3, obs: &'a [Vec3]) -> Option<&'a Vec3> {
+    obs.iter().min_by(|a, b| (q - *a).norm_squared().total_cmp(&(q - *b).norm_squared()))
+}
+
+/// Closed-form single-constraint CBF projection of `v` at waypoint `x`: a·v' + b ≥ 0.
+fn cbf_project(v: Vec3, a: Vec3, b: f32) -> Vec3 {
+    let slack = a.dot(&v) + b;
+    let n2 = a.norm_squared();
+    if slack >= 0.0 || n2 < 1e-12 {
+        v
+    } else {
+        v - a * (slack / n2)
+    }
+}
+
+/// SafeFlow: exponential barrier condition ∇h·v + α h ≥ 0 per waypoint (nearest obstacle point).
+fn safeflow_correct(x: &[Vec3], v: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
+    x.iter()
+        .zip(v)
+        .map(|(xj, vj)| match nearest(xj, obs) {
+            Some(o) => {
+                let d = xj - o;
+                cbf_project(*vj, d * 2.0, c.alpha * (d.norm_squared() - c.d_safe * c.d_safe))
+            }
+            None => *vj,
+        })
+        .collect()
+}
+
+/// SafeFlowMatcher: finite-time robust barrier ∇h·u ≥ −α sign(h)|h|^ρ + β.
+fn sfm_correct(x: &[Vec3], u: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
+    x.iter()
+        .zip(u)
+        .map(|(xj, uj)| match nearest(xj, obs) {
+            Some(o) => {
+                let d = xj - o;
+                let h = d.norm_squared() - c.d_safe * c.d_safe;
+                cbf_project(*uj, d * 2.0, c.alpha * h.signum() * h.abs().powf(c.rho) - c.beta)
+            }
+            None => *uj,
+        })
+        .collect()
+}
+
+/// Sample one trajectory (H ego waypoints). The denoiser must already be conditioned on `input`.
+pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig) -> Result<Vec<Vec3>> {
+    let steps = cfg.steps.max(1);
+    let mut x = initial_noise(den, input);
+    let obs = input.obstacles;
+    let anchor = input.uav.position;
+    if let Safety::SafeFlowMatcher(c) = cfg.safety {
+        // Prediction from noise, then vanishing-time-scaled corrections under the robust barrier.
+        x = den.predict_clean(&x, 0.0)?;
+        let n = c.correction_steps;
+        for k in 1..=n {
+            let lam = k as f32 / (n + 1) as f32;
+            let target = den.predict_clean(&x, lam)?;
+            let u: Vec<Vec3> = target.iter().zip(&x).map(|(t, xi)| (t - xi) * (1.0 - lam)).collect();
+            let u = sfm_correct(&x, &u, obs, &c);
+            for (xi, ui) in x.iter_mut().zip(&u) {
+                *xi += ui;
+            }
+        }
+        return Ok(x);
+    }
+    for s in 0..steps {
+        let lam = s as f32 / steps as f32;
+        let lam_next = (s + 1) as f32 / steps as f32;
+        let x1 = den.predict_clean(&x, lam)?;
+        match cfg.safety {
+            Safety::SafeFlow(c) => {
+                let v: Vec<Vec3> = x1.iter().zip(&x).map(|(a, b)| (a - b) / (1.0 - lam)).collect();
+                let v = safeflow_correct(&x, &v, obs, &c);
+                for (xi, vi) in x.iter_mut().zip(&v) {
+                    *xi += vi * (lam_next - lam);
+                }
+            }
+            _ => {
+                let x1 = match cfg.safety {
+                    Safety::Embedded(r) => rsepss(&x1, obs, anchor, &r)?.0,
+                    _ => x1,
+                };
+                let f = (lam_next - lam) / (1.0 - lam);
+                for (xi, ti) in x.iter_mut().zip(&x1) {
+                    *xi += (ti - *xi) * f;
+                }
+            }
+        }
+    }
+    if let Safety::PostHoc(r) = cfg.safety {
+        x = rsepss(&x, obs, anchor, &r)?.0;
+    }
+    Ok(x)
+}
+
+/// A [`Planner`] from a denoiser and a sampler configuration.
+pub struct FlowPlanner {
+    pub name: String,
+    pub denoiser: Box<dyn Denoiser>,
+    pub config: SamplerConfig,
+}
+
+impl Planner for FlowPlanner {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>> {
+        self.denoiser.condition(input)?;
+        sample(self.denoiser.as_mut(), input, &self.config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ego::EgoFrame;
+    use crate::rollout::{Limits, TargetFutures, UavState};
+
+    /// Dummy x-pred network: always predicts a straight line along +x through an obstacle.
+    struct Line;
+    impl Denoiser for Line {
+        fn name(&self) -> &str {
+            "line"
+        }
+        fn condition(&mut self, _: &PlannerInput) -> Result<()> {
+            Ok(())
+        }
+        fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
+            Ok((1..=x.len()).map(|i| Vec3::new(0.5 * i as f32, 0.0, 0.0)).collect())
+        }
+        fn noise_std(&self) -> Vec3 {
+            Vec3::new(1.0, 1.0, 0.3)
+        }
+    }
+
+    fn with_input<R>(obs: &[Vec3], f: impl FnOnce(&PlannerInput) -> R) -> R {
+        let fut = TargetFutures::default();
+        let hist = vec![Vec3::new(3.0, 0.0, 0.0); 16];
+        let input = PlannerInput {
+            frame: EgoFrame::new(Vec3::zeros(), 0.0),
+            uav: UavState::default(),
+            target_history: &hist,
+            obstacles: obs,
+            futures: &fut,
+            dt: 0.2,
+            horizon: 64,
+            k_exec: 4,
+            limits: Limits { max_speed: 4.0, max_accel: 5.0, z_min: -1.5, z_max: 3.5, altitude: 0.0 },
+            replan_index: 0,
+            noise_seed: 0,
+        };
+        f(&input)
+    }
+
+    fn min_prefix_clearance(t: &[Vec3], obs: &[Vec3], k: usize) -> f32 {
+        t.iter().take(k).map(|q| obs.iter().map(|o| (q - o).norm()).fold(f32::INFINITY, f32::min)).fold(f32::INFINITY, f32::min)
+    }
+
+    #[test]
+    fn plain_sampler_reaches_the_clean_prediction() {
+        let obs = [Vec3::new(1.5, 0.2, 0.0)];
+        let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
+        // The last step lands exactly on x̂1 (f = 1 at λ = 11/12 → 1).
+        assert!((t[10] - Vec3::new(5.5, 0.0, 0.0)).norm() < 1e-4);
+    }
+
+    #[test]
+    fn embedded_rsepss_clears_the_prefix_that_plain_sampling_hits() {
+        let obs = [Vec3::new(1.5, 0.2, 0.0)];
+        let plain = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
+        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()) }).unwrap());
+        assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
+        assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
+    }
+
+    #[test]
+    fn cbf_projection_satisfies_its_constraint() {
+        let mut rng = Rng::new(3);
+        for _ in 0..1000 {
+            let v = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+            let a = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+            let b = rng.normal() as f32;
+            let w = cbf_project(v, a, b);
+            assert!(a.dot(&w) + b >= -1e-4);
+            if a.dot(&v) + b >= 0.0 {
+                assert_eq!(w, v, "an inactive constraint must not change v");
+            }
+        }
+    }
+
+    #[test]
+    fn baselines_run_and_stay_finite() {
+        let obs = [Vec3::new(1.5, 0.2, 0.0), Vec3::new(3.0, -0.3, 0.0)];
+        for safety in [Safety::SafeFlow(CbfConfig::default()), Safety::SafeFlowMatcher(CbfConfig::default()), Safety::PostHoc(RsepssConfig::default())] {
+            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety }).unwrap());
+            assert_eq!(t.len(), 64);
+            assert!(t.iter().all(|p| p.iter().all(|x| x.is_finite())));
+        }
+    }
+}
