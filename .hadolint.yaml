@@ -1,0 +1,3 @@
+# Debian package versions move with the base image; pinning them would break every rebuild.
+ignored:
+  - DL3008
