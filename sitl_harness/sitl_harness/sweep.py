@@ -1,0 +1,144 @@
+"""FCITL sweep: many `sitl_harness run` episodes, several at a time on separate ports, resumable,
+aggregated into the paper's PX4 table (mean (SE) [95 % bootstrap CI] for ID, OOD, All) and a bar chart.
+
+    python -m sitl_harness.sweep --companion target/release/companion --out docs/results/fcitl \
+        --id 60 --ood 60 --jobs 2 [--run-arg=--profile --run-arg=degraded]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+MISSIONS = {"ID": "mission_configs/fcitl_id_forest_medium.toml", "OOD": "mission_configs/fcitl_ood_combined_wall.toml"}
+# (key in result metrics, column title); CR here is the per-run hard-collision indicator, as the paper's PX4 table.
+METRICS = [("reference_rmse_m", "Ref. RMSE"), ("target_rmse_m", "Target RMSE"), ("cr", "CR"), ("stt@8", "STT@8"), ("str@8", "STR@8")]
+PAPER = {  # Table "Statistical stability for the PX4 flight-controller-in-the-loop validation" (means)
+    "ID": {"reference_rmse_m": 1.84, "target_rmse_m": 5.12, "cr": 0.00, "stt@8": 0.95, "str@8": 0.83},
+    "OOD": {"reference_rmse_m": 2.02, "target_rmse_m": 5.40, "cr": 0.00, "stt@8": 0.82, "str@8": 0.67},
+    "All": {"reference_rmse_m": 1.93, "target_rmse_m": 5.26, "cr": 0.00, "stt@8": 0.89, "str@8": 0.75},
+}
+
+
+def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: int, extra: list[str]) -> dict:
+    d = out / "runs" / f"{split.lower()}_{ep:03d}"
+    res = d / "result.json"
+    if res.exists():                                  # resumable: finished runs are kept
+        return json.loads(res.read_text())
+    base = 30000 + 20 * slot
+    cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(root / MISSIONS[split]), "--episode", str(ep),
+           "--companion", companion, "--out", str(d), "--mavlink-port", str(base), "--autopilot-port", str(base + 1),
+           "--zenoh", f"tcp/127.0.0.1:{base + 2}", *extra]
+    d.mkdir(parents=True, exist_ok=True)
+    with open(d / "runner.log", "w") as log:
+        subprocess.run(cmd, cwd=root, stdout=log, stderr=subprocess.STDOUT, timeout=300)
+    return json.loads(res.read_text()) if res.exists() else {"status": "error", "message": "no result.json"}
+
+
+def bootstrap(x: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float, float, float]:
+    if len(x) == 0:
+        return (float("nan"),) * 4
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, len(x), size=(n, len(x)))].mean(axis=1)
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else 0.0, \
+        float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def aggregate(results: dict[str, list[dict]]) -> dict:
+    table = {}
+    groups = {**results, "All": results.get("ID", []) + results.get("OOD", [])}
+    for g, rs in groups.items():
+        ok = [r for r in rs if r.get("status") == "ok" and r.get("metrics")]
+        row = {"runs": len(rs), "completed": len(ok)}
+        for key, _ in METRICS:
+            vals = np.array([r["metrics"][key] for r in ok if r["metrics"].get(key) is not None], dtype=float)
+            m, se, lo, hi = bootstrap(vals)
+            row[key] = {"mean": m, "se": se, "lo": lo, "hi": hi, "n": int(len(vals))}
+        table[g] = row
+    return table
+
+
+def markdown(table: dict) -> str:
+    lines = ["| Split | runs (ok) | " + " | ".join(t for _, t in METRICS) + " |", "|---|---|" + "---|" * len(METRICS)]
+    for g, row in table.items():
+        cells = [f"{row[k]['mean']:.2f} ({row[k]['se']:.2f}) [{row[k]['lo']:.2f}, {row[k]['hi']:.2f}]" for k, _ in METRICS]
+        lines.append(f"| {g} | {row['runs']} ({row['completed']}) | " + " | ".join(cells) + " |")
+    lines += ["", "Paper (PX4 SITL via Isaac Sim/Pegasus, means):", "",
+              "| Split | " + " | ".join(t for _, t in METRICS) + " |", "|---|" + "---|" * len(METRICS)]
+    for g, row in PAPER.items():
+        lines.append(f"| {g} | " + " | ".join(f"{row[k]:.2f}" for k, _ in METRICS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def chart(table: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    keys = [k for k, _ in METRICS]
+    fig, ax = plt.subplots(figsize=(9, 4))
+    w = 0.38
+    for i, g in enumerate(["ID", "OOD"]):
+        if g not in table:
+            continue
+        ax.bar(np.arange(len(keys)) + (i - 0.5) * w, [table[g][k]["mean"] for k in keys], w,
+               yerr=[table[g][k]["se"] for k in keys], capsize=3, label=f"{g} (n={table[g]['completed']})")
+    ax.set_xticks(np.arange(len(keys)), [t for _, t in METRICS])
+    ax.set_title("FCITL validation: ID forest-medium vs OOD combined-shift walls (mean ± SE)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sitl_harness.sweep", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--companion", required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--id", type=int, default=60, help="ID forest-medium episodes (0..N-1)")
+    p.add_argument("--ood", type=int, default=60, help="OOD combined-wall episodes (0..N-1)")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
+    p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
+    a = p.parse_args(argv)
+    root = Path(__file__).resolve().parents[2]
+    jobs = [("ID", e) for e in range(a.id)] + [("OOD", e) for e in range(a.ood)]
+    results: dict[str, list[dict]] = {"ID": [], "OOD": []}
+    done, lock, t0 = 0, threading.Lock(), time.time()
+    slots = list(range(a.jobs))
+
+    def work(job):
+        nonlocal done
+        with lock:
+            slot = slots.pop()
+        try:
+            r = run_one(root, str(Path(a.companion).resolve()), a.out, job[0], job[1], slot, a.run_arg)
+        finally:
+            with lock:
+                slots.append(slot)
+        with lock:
+            results[job[0]].append(r)
+            done += 1
+            el = time.time() - t0
+            print(f"\r[{done}/{len(jobs)}] {job[0]} ep {job[1]}: {r.get('status')}  elapsed {el:.0f} s  "
+                  f"eta {el / done * (len(jobs) - done):.0f} s", end="", file=sys.stderr, flush=True)
+
+    with ThreadPoolExecutor(max_workers=a.jobs) as ex:
+        list(ex.map(work, jobs))
+    print(file=sys.stderr)
+    table = aggregate(results)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg}, indent=2))
+    (a.out / "fcitl_table.md").write_text(markdown(table))
+    chart(table, a.out / "fcitl_bars.png")
+    print(markdown(table))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
