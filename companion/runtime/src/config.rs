@@ -205,7 +205,7 @@ fn d_stop_hold() -> f64 { 1.0 }
 fn d_min_period() -> f64 { 0.2 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
-fn d_point_buffer() -> f64 { 1.0 }
+fn d_point_buffer() -> f64 { 3.0 }
 fn d_max_points() -> usize { 200_000 }
 fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
