@@ -242,6 +242,7 @@ mod tests {
     #[test]
     fn point_buffer_is_short_lived() {
         let mut s = store();
+        s.cfg.point_buffer_s = 1.0;
         let id = [1.0, 0.0, 0.0, 0.0];
         s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0]]), 100.0);
         s.ingest_cloud(&encode_cloud(100.5, [0.0; 3], id, &[[2.0, 0.0, 0.0], [3.0, 0.0, 0.0]]), 100.5);
