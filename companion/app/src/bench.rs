@@ -40,6 +40,9 @@ pub struct BenchArgs {
     /// Spatial bias (m) added to predicted futures (the paper's predictor-stress test uses 8).
     #[arg(long, default_value_t = 0.0)]
     pub future_bias: f32,
+    /// Target predictor shared by every method: constant-velocity (default) or learned.
+    #[arg(long, default_value = "constant-velocity")]
+    pub predictor: String,
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
@@ -78,6 +81,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for name in &a.methods {
         registry::make_planner(name)?;
     }
+    registry::make_predictor_named(&a.predictor)?;
     if let Some(t) = a.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
     }
@@ -94,7 +98,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let gr = &groups[g];
             let scene = &gr.scenes[e];
             let ctx = EpisodeContext::new(scene);
-            let predictor = registry::make_predictor();
+            let predictor = registry::make_predictor_named(&a.predictor)?;
             let clock = WallClock::new();
             let mut out = vec![];
             for method in &a.methods {

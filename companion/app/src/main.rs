@@ -12,6 +12,8 @@ mod registry;
 mod report;
 mod run_cmd;
 mod scene_cmd;
+mod train_cmd;
+mod train_predictor_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -36,6 +38,10 @@ enum Cmd {
     Run(run_cmd::RunArgs),
     /// Inspect an MCAP flight log (`companion log summary FILE`).
     Log(log_cmd::LogArgs),
+    /// Train the flow planner (`planner`: base / v-pred) or the gated future adapter (`adapter`).
+    Train(train_cmd::TrainArgs),
+    /// Train the Mamba target predictor on the expert data and run its quality probe.
+    TrainPredictor(train_predictor_cmd::TrainPredictorArgs),
 }
 
 fn main() {
@@ -47,6 +53,8 @@ fn main() {
         Cmd::Data(a) => data_cmd::run(a),
         Cmd::Run(a) => run_cmd::run(a),
         Cmd::Log(a) => log_cmd::run(a),
+        Cmd::Train(a) => train_cmd::run(a),
+        Cmd::TrainPredictor(a) => train_predictor_cmd::run(a),
     };
     if let Err(e) = res {
         eprintln!("error: {e:#}");

@@ -1,18 +1,60 @@
 //! Every planner and predictor the binary can run, by name (one place to register a new one).
 use anyhow::{anyhow, Result};
+use fafp_core::flow::rsepss::RsepssConfig;
+use fafp_core::flow::sampler::{CbfConfig, Safety, SamplerConfig};
 use fafp_core::planners;
 use fafp_core::predictor::ConstantVelocityPredictor;
 use fafp_core::rollout::{Planner, Predictor};
 
+/// Flow methods that differ from `flow-adapter` only in their safety mechanism (the paper's controlled
+/// comparison: same network, predictor, noise, candidate budget and obstacle samples).
+const SAFE_FLOW: [&str; 4] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher"];
+
+fn safety_of(name: &str) -> Option<Safety> {
+    match name {
+        "ours" => Some(Safety::Embedded(RsepssConfig::default())),
+        "flow-posthoc" => Some(Safety::PostHoc(RsepssConfig::default())),
+        "safeflow" => Some(Safety::SafeFlow(CbfConfig::default())),
+        "safeflowmatcher" => Some(Safety::SafeFlowMatcher(CbfConfig::default())),
+        _ => None,
+    }
+}
+
 pub fn planner_names() -> Vec<&'static str> {
-    planners::NAMES.to_vec()
+    let mut v = planners::NAMES.to_vec();
+    v.extend(fafp_flow_net::PLANNER_NAMES);
+    v.extend(SAFE_FLOW);
+    v
 }
 
 pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
+    if fafp_flow_net::PLANNER_NAMES.contains(&name) {
+        // Learned flow planners: weights from $FAFP_WEIGHTS or weights/ (loaded once per process).
+        let p = fafp_flow_net::FlowPlanner::load(name, &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("method `{name}`: {e}"))?;
+        return Ok(Box::new(p));
+    }
+    if let Some(safety) = safety_of(name) {
+        let p = fafp_flow_net::FlowPlanner::load("flow-adapter", &fafp_flow_net::weights_dir())
+            .map_err(|e| anyhow!("method `{name}`: {e}"))?
+            .with_config(SamplerConfig { steps: 12, safety });
+        return Ok(Box::new(p));
+    }
     planners::make(name).ok_or_else(|| anyhow!("unknown method `{name}` (available: {})", planner_names().join(", ")))
 }
 
-/// The predictor every method shares (the paper: same target predictor for all methods).
+/// The predictor every method shares (the paper: same target predictor for all methods). Default:
+/// constant velocity + turn-rate hypotheses — the futures the shipped flow planners were trained on;
+/// the learned Mamba predictor is on par with it in closed loop (docs/results/predictor_closed_loop.md)
+/// and is chosen with `--predictor learned`.
 pub fn make_predictor() -> Box<dyn Predictor> {
     Box::new(ConstantVelocityPredictor::default())
+}
+
+/// A predictor by name: `learned` (errors when its weights do not load) or `constant-velocity`.
+pub fn make_predictor_named(name: &str) -> Result<Box<dyn Predictor>> {
+    match name {
+        "learned" => Ok(Box::new(fafp_predictor_net::predictor::default_shared().map_err(|e| anyhow!("predictor `learned`: {e}"))?)),
+        "constant-velocity" => Ok(Box::new(ConstantVelocityPredictor::default())),
+        _ => Err(anyhow!("unknown predictor `{name}` (available: learned, constant-velocity)")),
+    }
 }

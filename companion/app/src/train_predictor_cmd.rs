@@ -1,0 +1,225 @@
+//! `companion train-predictor`: train the Mamba target predictor on the expert JSONL and run the
+//! paper's predictor quality probe (issue 3, item 2).
+//!
+//! `companion train-predictor --data out/expert --out weights/predictor [--minutes 12]` trains
+//! (one thread), keeps the best-on-validation checkpoint, then probes it. `--probe` only probes an
+//! existing checkpoint. The probe writes docs/results/predictor_probe.md and the "Target predictor"
+//! section of docs/TRAINING.md.
+use anyhow::{Context, Result};
+use clap::Args;
+use fafp_core::predictor::ConstantVelocityPredictor;
+use fafp_predictor_net::data::{load_scenes, load_split, prepare_all};
+use fafp_predictor_net::probe::{bins, evaluate, markdown, ProbeRow, PER_BIN};
+use fafp_predictor_net::train::{train, TrainEvent, TrainOptions};
+use fafp_predictor_net::{Config, LearnedPredictor};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct TrainPredictorArgs {
+    /// Expert data directory (split.json, scenes/*.jsonl).
+    #[arg(long, default_value = "out/expert")]
+    pub data: PathBuf,
+    /// Checkpoint stem: writes <out>.safetensors and <out>.json.
+    #[arg(long, default_value = "weights/predictor")]
+    pub out: PathBuf,
+    /// Wall-time budget for training (minutes).
+    #[arg(long, default_value_t = 12.0)]
+    pub minutes: f64,
+    #[arg(long, default_value_t = 15)]
+    pub epochs: usize,
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// Compute threads (the machine is shared: default one).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Only run the quality probe on the checkpoint at --out.
+    #[arg(long)]
+    pub probe: bool,
+    /// Skip the probe after training.
+    #[arg(long)]
+    pub no_probe: bool,
+    /// Where the probe table goes.
+    #[arg(long, default_value = "docs/results/predictor_probe.md")]
+    pub probe_out: PathBuf,
+    /// Training notes file whose "## Target predictor" section is (re)written.
+    #[arg(long, default_value = "docs/TRAINING.md")]
+    pub docs: PathBuf,
+}
+
+pub fn run(a: TrainPredictorArgs) -> Result<()> {
+    std::env::set_var("RAYON_NUM_THREADS", a.threads.to_string());
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build_global();
+    let cfg = Config::small();
+    let split = load_split(&a.data).with_context(|| format!("reading {}/split.json (run `companion data --out {} --scenes 300` first)", a.data.display(), a.data.display()))?;
+    if !a.probe {
+        let t = Instant::now();
+        let tr = prepare_all(&load_scenes(&a.data, &split.train, &cfg)?, &cfg)?;
+        let va = prepare_all(&load_scenes(&a.data, &split.val, &cfg)?, &cfg)?;
+        eprintln!("train-predictor: {} train / {} val records (dedup by scene, replan) loaded in {:.1}s; {} thread(s)", tr.len(), va.len(), t.elapsed().as_secs_f64(), a.threads);
+        let opts = TrainOptions { epochs: a.epochs, batch: a.batch, max_seconds: a.minutes * 60.0, ..Default::default() };
+        let pb = ProgressBar::new(0);
+        pb.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} steps {msg}").map_err(|e| anyhow::anyhow!("{e}"))?);
+        let mut on = |ev: TrainEvent| match ev {
+            TrainEvent::Start { steps_per_epoch, epochs } => pb.set_length((steps_per_epoch * epochs) as u64),
+            TrainEvent::Step { epoch, loss, .. } => {
+                pb.inc(1);
+                pb.set_message(format!("epoch {epoch} loss {loss:.3}"));
+            }
+            TrainEvent::Epoch(l) => {
+                let line = format!(
+                    "epoch {:2}: train loss {:.4} | val loss {:.4} ADE {:.3} FDE {:.3} minADE {:.3} (CV {:.3}) {} [{:.0}s]",
+                    l.epoch, l.train_loss, l.val.loss, l.val.ade, l.val.fde, l.val.min_ade, l.val.cv_ade, if l.best { "*best" } else { "" }, l.seconds
+                );
+                // A hidden bar (stderr not a terminal) drops `println`, so log directly then.
+                if pb.is_hidden() {
+                    eprintln!("{line}");
+                } else {
+                    pb.println(line);
+                }
+            }
+        };
+        let rep = train(&cfg, &tr, &va, &opts, &a.out, &mut on)?;
+        pb.finish_and_clear();
+        eprintln!("train-predictor: {} params, {} steps, best epoch {}, {:.0}s -> {}", rep.params, rep.steps, rep.best_epoch, rep.wall_seconds, a.out.display());
+        let log = a.out.with_extension("train_log.json");
+        std::fs::write(&log, serde_json::to_string_pretty(&rep)?).with_context(|| log.display().to_string())?;
+        if a.no_probe {
+            return Ok(());
+        }
+    }
+    probe(&a, &split.test, &cfg)
+}
+
+fn probe(a: &TrainPredictorArgs, test_ids: &[String], cfg: &Config) -> Result<()> {
+    let learned = LearnedPredictor::load(&a.out).with_context(|| format!("loading {}", a.out.display()))?;
+    let test = load_scenes(&a.data, test_ids, cfg)?;
+    let (simple, complex) = bins(&test, PER_BIN, 0);
+    let cv = ConstantVelocityPredictor::default();
+    let mut rows: Vec<ProbeRow> = vec![];
+    let t = Instant::now();
+    let mut calls = 0usize;
+    for (bin, recs) in [("Simple", &simple), ("Complex", &complex)] {
+        let (t1, mk) = evaluate(&learned, "learned Mamba", bin, recs, cfg.k);
+        calls += recs.len();
+        let (c1, cmk) = evaluate(&cv, "constant-velocity/CTRV", bin, recs, cfg.k);
+        rows.extend([t1, mk, c1, cmk]);
+    }
+    let us = bench_us(&learned, &simple);
+    let table = markdown(&rows);
+    println!("{table}");
+    eprintln!("probe: {} test records ({} simple, {} complex), {calls} learned calls, {:.1}s; learned predict median {us:.0} µs (one thread)", test.len(), simple.len(), complex.len(), t.elapsed().as_secs_f64());
+    let training = learned.meta().training.clone().unwrap_or_default();
+    let mut body = section(&table, test.len(), simple.len(), complex.len(), us, &training, a);
+    body += &verdict(&rows);
+    if let Some(d) = a.probe_out.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    std::fs::write(&a.probe_out, format!("# Target predictor quality probe\n\n{body}")).with_context(|| a.probe_out.display().to_string())?;
+    write_section(&a.docs, &body)?;
+    Ok(())
+}
+
+fn bench_us(p: &LearnedPredictor, recs: &[&fafp_predictor_net::data::Sample]) -> f64 {
+    use fafp_core::rollout::{Predictor, PredictorInput, UavState};
+    let mut t: Vec<f64> = vec![];
+    for s in recs.iter().cycle().take(200) {
+        let input = PredictorInput { target_history: &s.history, obstacles: &s.obstacles, uav: UavState { position: fafp_core::Vec3::zeros(), velocity: s.uav_vel, acceleration: s.uav_acc }, dt: s.dt, horizon: s.future.len(), k: 4 };
+        let t0 = Instant::now();
+        let _ = p.predict(&input);
+        t.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    t.sort_by(f64::total_cmp);
+    t.get(t.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+fn section(table: &str, n_test: usize, ns: usize, nc: usize, us: f64, training: &serde_json::Value, a: &TrainPredictorArgs) -> String {
+    let cfg = Config::small();
+    let log = epoch_table(&a.out.with_extension("train_log.json"));
+    format!(
+        "Commands: `companion train-predictor --data {data} --out {out} --minutes {min}` (train on one thread, then probe; \
+stage `predictor` of `scripts/train_all`), `companion train-predictor --probe` (probe the shipped checkpoint only).\n\n\
+**Model** (`companion/predictor-net`, candle, one definition for training and inference). Inputs are mapped into a \
+target-canonical frame (origin at the current target, x along its least-squares heading over the last 4 samples). \
+History tokens (L = {l}): canonical position, finite-difference velocity and acceleration, relative timestamp → linear \
+embedding, plus a context vector (PointNet over ≤ {mp} ego obstacle points with a masked max-pool, UAV velocity / \
+acceleration / position relative to the target, target speed) added to every token. Backbone: {nl} Mamba blocks \
+(d_model {d}, expand {e}, state N {n}, Δ rank {r}, causal depthwise conv {kc}; input-dependent Δ, B, C, diagonal \
+A = −exp(A_log), sequential selective scan over the 16 tokens, SiLU gate, pre-RMSNorm residual). Head on the last token \
++ context: K = {k} × H = {h} residuals on constant-velocity extrapolation (scaled per step by the training residual \
+RMS) and K confidence logits; outputs are rotated back to the UAV ego frame, most confident first. The config and \
+normalisation statistics are stored in `weights/predictor.json` beside `weights/predictor.safetensors`; loading checks \
+every tensor's name, shape, dtype and finiteness.\n\n\
+**Objective**: relaxed winner-takes-all (weight 0.95 on the min-ADE hypothesis, 0.05 shared by the others) on ADE in \
+metres + 0.5 × cross-entropy of the logits toward the winner; AdamW lr 2e-4, wd 1e-4, global grad-norm clip 1.0, \
+batch 32, 15 epochs nominal bounded by `--minutes`; validation each epoch; the checkpoint kept is the best validation \
+top-1 (most confident hypothesis) ADE. Records are deduplicated by (scene id, replan): the four planners' records of a \
+state share the target track (their ego frames differ after the first replan; only the first successful one is used).\n\n\
+{log}\n\
+**Probe** (paper Appendix \"Target Predictor Quality Probe\"). Held-out records: the test split's {n_test} unique states. \
+Complexity score = mean absolute heading-change rate of the ground-truth 12.8 s future (rad/s: absolute wrapped \
+heading differences of consecutive horizontal displacements > 2 cm, summed, divided by H·Δt). Simple = score ≤ median of \
+the test records, Complex = above; {ns} / {nc} records drawn from the two bins with seed 0 (cap {PER_BIN} per bin). \
+\"top-1\" is the most confident hypothesis (what the planners use first); \"min over K\" the oracle best of the 4. The \
+constant-velocity rows are `fafp_core::predictor::ConstantVelocityPredictor` (CV + three decaying-turn CTRV hypotheses \
+with back-test logits) on the same records. Learned `predict` median latency: {us:.0} µs (one thread, release, incl. \
+feature extraction).\n\n{table}\n\
+Checkpoint training summary (from the weights' JSON): `{training}`\n",
+        data = a.data.display(), out = a.out.display(), min = a.minutes, l = cfg.history, mp = cfg.max_points, nl = cfg.n_layers,
+        d = cfg.d_model, e = cfg.expand, n = cfg.d_state, r = cfg.dt_rank, kc = cfg.d_conv, k = cfg.k, h = cfg.horizon
+    )
+}
+
+/// An honest reading of the table: learned vs constant velocity per bin, and the paper's numbers.
+fn verdict(rows: &[ProbeRow]) -> String {
+    let mut s = String::from("\n**Reading.** ");
+    for b in rows.chunks(4) {
+        if let [t1, mk, c1, cmk] = b {
+            let better = t1.ade < c1.ade && t1.fde < c1.fde;
+            s += &format!(
+                "{}: learned top-1 ADE/FDE {:.2}/{:.2} m vs constant-velocity {:.2}/{:.2} m ({}, {:+.0} % ADE); min-over-K {:.2}/{:.2} vs {:.2}/{:.2} m. ",
+                t1.bin, t1.ade, t1.fde, c1.ade, c1.fde, if better { "learned better" } else { "learned NOT better" }, 100.0 * (t1.ade / c1.ade - 1.0), mk.ade, mk.fde, cmk.ade, cmk.fde
+            );
+        }
+    }
+    s += "The paper reports ADE/FDE below 0.28/0.65 m on its probe; we do not reproduce that: over the 12.8 s horizon our \
+forest targets (≈1.5–2.5 m/s, 10th–90th percentile) turn unpredictably, so even the best of four hypotheses is metres off and the most confident \
+one is an average-case guess. The gap between top-1 and min-over-K is where a better confidence head would help; \
+validation top-1 ADE also fluctuates from epoch to epoch (±0.5 m) while the validation loss falls steadily. \
+Closed-loop effect with future-mpc on the ID suite: docs/results/predictor_closed_loop.md.\n";
+    s
+}
+
+/// Per-epoch table from the training log written next to the weights (empty if absent).
+fn epoch_table(path: &Path) -> String {
+    let Ok(text) = std::fs::read_to_string(path) else { return String::new() };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return String::new() };
+    let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
+    let mut s = format!(
+        "**Training run** (`{}`): {} parameters, {} train / {} val records, {} steps, {} thread(s), wall {:.0} s, best epoch {}.\n\n\
+| Epoch | Train loss | Val loss | Val ADE top-1 | Val FDE top-1 | Val minADE | Val CV ADE | Time (s) |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        path.display(), v["params"], v["train_records"], v["val_records"], v["steps"], v["threads"], f(&v["wall_seconds"]), v["best_epoch"]
+    );
+    for e in v["epochs"].as_array().map(|a| a.as_slice()).unwrap_or(&[]) {
+        let m = &e["val"];
+        s += &format!("| {}{} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} |\n", e["epoch"], if e["best"].as_bool() == Some(true) { "*" } else { "" }, f(&e["train_loss"]), f(&m["loss"]), f(&m["ade"]), f(&m["fde"]), f(&m["min_ade"]), f(&m["cv_ade"]), f(&e["seconds"]));
+    }
+    s
+}
+
+/// Replace (or append) the "## Target predictor" section of the training notes.
+fn write_section(path: &Path, body: &str) -> Result<()> {
+    let old = std::fs::read_to_string(path).unwrap_or_default();
+    let head = "## Target predictor";
+    let new_sec = format!("{head}\n\n{body}\n");
+    let out = match old.find(head) {
+        Some(i) => {
+            let rest = &old[i + head.len()..];
+            let end = rest.find("\n## ").map(|j| i + head.len() + j + 1).unwrap_or(old.len());
+            format!("{}{}{}", &old[..i], new_sec, &old[end..])
+        }
+        None => format!("{}\n\n{new_sec}", old.trim_end()),
+    };
+    std::fs::write(path, out).with_context(|| path.display().to_string())
+}

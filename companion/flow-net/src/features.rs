@@ -1,0 +1,154 @@
+//! Raw planner inputs → fixed-size, scaled feature arrays. One function serves training (expert
+//! records) and inference (`PlannerInput`), so the two cannot drift.
+use crate::config::Config;
+use crate::error::{FlowNetError, Result};
+
+/// Per-sample condition features (flat, row-major).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CondFeatures {
+    /// obs_points × 4: nearest points (x, y, z) / pos_scale and a valid flag (padding = 0).
+    pub obs: Vec<f32>,
+    /// 12: UAV position, velocity, acceleration (scaled), z_min, z_max, altitude (/ pos_scale).
+    pub uav: Vec<f32>,
+    /// history_tokens × (3·history_chunk): target history / pos_scale, oldest first.
+    pub hist: Vec<f32>,
+    /// futures × traj_tokens × (3·wpt + 2): future chunk / pos_scale, relative timestamp, probability.
+    pub fut: Vec<f32>,
+    /// traj_tokens × (3·wpt + 1): most confident future chunk / pos_scale and relative timestamp.
+    pub aux: Vec<f32>,
+}
+
+pub fn fut_dim(cfg: &Config) -> usize {
+    3 * cfg.waypoints_per_token() + 2
+}
+pub fn aux_dim(cfg: &Config) -> usize {
+    3 * cfg.waypoints_per_token() + 1
+}
+pub fn hist_dim(cfg: &Config) -> usize {
+    3 * cfg.history_chunk
+}
+pub const UAV_DIM: usize = 12;
+pub const OBS_DIM: usize = 4;
+
+/// Raw inputs, all in the ego frame.
+pub struct RawCondition<'a> {
+    pub uav: [[f32; 3]; 3],
+    /// z_min, z_max, altitude.
+    pub band: [f32; 3],
+    pub history: &'a [[f32; 3]],
+    pub obstacles: &'a [[f32; 3]],
+    pub futures: &'a [Vec<[f32; 3]>],
+    pub logits: &'a [f32],
+}
+
+fn finite(p: &[f32; 3]) -> bool {
+    p.iter().all(|x| x.is_finite())
+}
+
+fn softmax(l: &[f32]) -> Vec<f32> {
+    let m = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let e: Vec<f32> = l.iter().map(|x| (x - m).exp()).collect();
+    let s: f32 = e.iter().sum();
+    e.iter().map(|x| x / s).collect()
+}
+
+pub fn build(cfg: &Config, raw: &RawCondition) -> Result<CondFeatures> {
+    let s = cfg.pos_scale;
+    if raw.history.is_empty()
+        || !raw.history.iter().all(finite)
+        || !raw.uav.iter().all(finite)
+        || !raw.band.iter().all(|x| x.is_finite())
+    {
+        return Err(FlowNetError::Input(
+            "UAV state or target history empty / non-finite".into(),
+        ));
+    }
+    if raw.futures.is_empty()
+        || raw.futures.len() != raw.logits.len()
+        || !raw.logits.iter().all(|x| x.is_finite())
+    {
+        return Err(FlowNetError::Input(format!(
+            "{} futures with {} logits",
+            raw.futures.len(),
+            raw.logits.len()
+        )));
+    }
+    if raw
+        .futures
+        .iter()
+        .any(|f| f.len() < cfg.horizon || !f.iter().all(finite))
+    {
+        return Err(FlowNetError::Input(format!(
+            "future hypotheses must be {} finite waypoints",
+            cfg.horizon
+        )));
+    }
+    // Obstacles: nearest obs_points finite points (stable order by distance), padded with flag 0.
+    let mut pts: Vec<&[f32; 3]> = raw.obstacles.iter().filter(|p| finite(p)).collect();
+    pts.sort_by(|a, b| {
+        (a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            .total_cmp(&(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]))
+    });
+    let mut obs = vec![0f32; cfg.obs_points * OBS_DIM];
+    for (i, p) in pts.iter().take(cfg.obs_points).enumerate() {
+        obs[i * 4..i * 4 + 4].copy_from_slice(&[p[0] / s, p[1] / s, p[2] / s, 1.0]);
+    }
+    let [p, v, a] = raw.uav;
+    let uav = vec![
+        p[0] / s,
+        p[1] / s,
+        p[2] / s,
+        v[0] / cfg.vel_scale,
+        v[1] / cfg.vel_scale,
+        v[2] / cfg.vel_scale,
+        a[0] / cfg.acc_scale,
+        a[1] / cfg.acc_scale,
+        a[2] / cfg.acc_scale,
+        raw.band[0] / s,
+        raw.band[1] / s,
+        raw.band[2] / s,
+    ];
+    // History: the last L samples, left-padded with the oldest one.
+    let l = cfg.history;
+    let hist: Vec<f32> = (0..l)
+        .flat_map(|i| {
+            let j = (raw.history.len() + i).saturating_sub(l);
+            let q = raw.history[j.min(raw.history.len() - 1)];
+            [q[0] / s, q[1] / s, q[2] / s]
+        })
+        .collect();
+    let wpt = cfg.waypoints_per_token();
+    let span = cfg.horizon as f32;
+    let probs = softmax(raw.logits);
+    // K hypotheses in order of confidence (cycled when fewer than cfg.futures).
+    let mut order: Vec<usize> = (0..raw.futures.len()).collect();
+    order.sort_by(|&x, &y| raw.logits[y].total_cmp(&raw.logits[x]));
+    let mut fut = Vec::with_capacity(cfg.futures * cfg.traj_tokens * fut_dim(cfg));
+    for k in 0..cfg.futures {
+        let h = order[k % order.len()];
+        for t in 0..cfg.traj_tokens {
+            for w in 0..wpt {
+                let q = raw.futures[h][t * wpt + w];
+                fut.extend_from_slice(&[q[0] / s, q[1] / s, q[2] / s]);
+            }
+            fut.push(((t * wpt) as f32 + 0.5 * wpt as f32) / span);
+            fut.push(probs[h]);
+        }
+    }
+    let best = order[0];
+    let mut aux = Vec::with_capacity(cfg.traj_tokens * aux_dim(cfg));
+    for t in 0..cfg.traj_tokens {
+        for w in 0..wpt {
+            let q = raw.futures[best][t * wpt + w];
+            aux.extend_from_slice(&[q[0] / s, q[1] / s, q[2] / s]);
+        }
+        aux.push(((t * wpt) as f32 + 0.5 * wpt as f32) / span);
+    }
+    Ok(CondFeatures {
+        obs,
+        uav,
+        hist,
+        fut,
+        aux,
+    })
+}

@@ -1,0 +1,27 @@
+//! # fafp-flow-net — the FAFP conditional flow planner network (candle)
+//!
+//! | module | purpose |
+//! |---|---|
+//! | [`config`] | presets (`compact`, `paper`, `tiny`), variant, normalisation statistics |
+//! | [`features`] | raw inputs → scaled fixed-size features (shared by training and inference) |
+//! | [`nn`], [`model`] | layers and the flow Transformer (+ gated future adapter) |
+//! | [`checkpoint`] | safetensors + JSON sidecar; strict name/shape checks on load |
+//! | [`data`], [`batch`] | expert JSONL → samples → tensors |
+//! | [`optim`], [`train`] | AdamW + clipping, the resumable training loop |
+//! | [`planner`] | `Denoiser` / `Planner` implementations over `fafp_core::flow::sampler` |
+pub mod batch;
+pub mod checkpoint;
+pub mod config;
+pub mod data;
+pub mod error;
+pub mod features;
+pub mod model;
+pub mod nn;
+pub mod optim;
+pub mod planner;
+pub mod train;
+
+pub use checkpoint::Model;
+pub use config::{Config, NormStats, Variant};
+pub use error::{FlowNetError, Result};
+pub use planner::{weights_dir, FlowDenoiser, FlowPlanner, PLANNER_NAMES};

@@ -1,0 +1,28 @@
+//! The weights shipped in `weights/` load and give finite, deterministic plans (no retraining in CI).
+mod common;
+use fafp_core::rollout::Planner;
+use fafp_flow_net::planner::{weights_dir, FlowPlanner, PLANNER_NAMES};
+
+#[test]
+fn shipped_weights_plan_finitely_and_deterministically() {
+    let dir = weights_dir();
+    for name in PLANNER_NAMES {
+        let mut p = FlowPlanner::load(name, &dir).unwrap_or_else(|e| panic!("{name}: {e}"));
+        for seed in 0..3 {
+            let s = common::scenario(seed, 64);
+            let a = p.plan(&common::input(&s, 11 + seed)).unwrap();
+            let b = p.plan(&common::input(&s, 11 + seed)).unwrap();
+            assert_eq!(a.len(), 64);
+            assert!(
+                a.iter().all(|q| q.iter().all(|v| v.is_finite())),
+                "{name}: non-finite plan"
+            );
+            assert_eq!(a, b, "{name}: not deterministic");
+            // Sanity: a following plan stays within the 12.8 s reach of a 4 m/s UAV.
+            assert!(
+                a.iter().all(|q| q.norm() < 80.0),
+                "{name}: plan leaves the local area"
+            );
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! The learned predictor behind `fafp_core::rollout::Predictor`.
+use crate::batch::{build, Item};
+use crate::checkpoint::{load_net, Meta};
+use crate::error::{NetError, Result};
+use crate::features::extract;
+use crate::model::PredictorNet;
+use candle_core::Device;
+use fafp_core::error::CoreError;
+use fafp_core::rollout::{Predictor, PredictorInput, TargetFutures};
+use fafp_core::Vec3;
+use std::path::{Path, PathBuf};
+
+pub const NAME: &str = "learned";
+
+/// Mamba predictor loaded from a checkpoint. Inference is `&self` (candle tensors are immutable), so
+/// it is `Send + Sync`.
+pub struct LearnedPredictor {
+    net: PredictorNet,
+    meta: Meta,
+    dev: Device,
+}
+
+/// `$FAFP_WEIGHTS` if set, else `weights/` at the repository root.
+pub fn weights_dir() -> PathBuf {
+    match std::env::var_os("FAFP_WEIGHTS") {
+        Some(d) if !d.is_empty() => PathBuf::from(d),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights"),
+    }
+}
+
+/// The default checkpoint stem: `<weights dir>/predictor`.
+pub fn default_stem() -> PathBuf {
+    weights_dir().join("predictor")
+}
+
+impl LearnedPredictor {
+    pub fn load(stem: &Path) -> Result<Self> {
+        let dev = Device::Cpu;
+        let (net, meta) = load_net(stem, &dev)?;
+        Ok(LearnedPredictor { net, meta, dev })
+    }
+
+    pub fn meta(&self) -> &Meta {
+        &self.meta
+    }
+
+    /// Predict; errors in this crate's type.
+    pub fn predict_net(&self, input: &PredictorInput) -> Result<TargetFutures> {
+        let cfg = &self.meta.config;
+        if (input.dt - cfg.dt).abs() > 1e-4 {
+            return Err(NetError::Input(format!("dt {} but the model was trained at {}", input.dt, cfg.dt)));
+        }
+        if input.horizon > cfg.horizon || input.horizon == 0 || input.k == 0 {
+            return Err(NetError::Input(format!("horizon {} / k {} not in 1..={} / 1..", input.horizon, input.k, cfg.horizon)));
+        }
+        let (canon, feats) = extract(input.target_history, input.obstacles, &input.uav.velocity, &input.uav.acceleration, cfg.history, cfg.dt, cfg.max_points)?;
+        let batch = build(&[Item { canon: &canon, feats: &feats }], cfg, &self.meta.stats, &self.dev)?;
+        let (fut, logits) = self.net.forward(&batch)?;
+        let fut = fut.squeeze(0)?.to_vec3::<f32>()?; // [K][H][3]
+        let logits = logits.squeeze(0)?.to_vec1::<f32>()?;
+        // Most confident first; K hypotheses of which the top `input.k` are returned.
+        let mut order: Vec<usize> = (0..logits.len()).collect();
+        order.sort_by(|a, b| logits[*b].total_cmp(&logits[*a]));
+        let n = input.k.min(order.len());
+        let mut out = TargetFutures { hypotheses: Vec::with_capacity(input.k), logits: Vec::with_capacity(input.k) };
+        for i in 0..input.k {
+            // More hypotheses requested than the model has: repeat the ranking cyclically.
+            let j = order[i % n.max(1)];
+            let hyp: Vec<Vec3> = fut[j].iter().take(input.horizon).map(|p| canon.point_out(&Vec3::new(p[0], p[1], p[2]))).collect();
+            out.hypotheses.push(hyp);
+            out.logits.push(if i < n { logits[j] } else { logits[j] - 10.0 * (i / n) as f32 });
+        }
+        Ok(out)
+    }
+}
+
+impl Predictor for LearnedPredictor {
+    fn name(&self) -> &str {
+        NAME
+    }
+
+    fn predict(&self, input: &PredictorInput) -> fafp_core::error::Result<TargetFutures> {
+        self.predict_net(input).map_err(|e| CoreError::InvalidInput(format!("learned predictor: {e}")))
+    }
+}
+
+/// Load the shipped predictor from `weights/` (or `$FAFP_WEIGHTS`).
+pub fn load_default() -> Result<LearnedPredictor> {
+    LearnedPredictor::load(&default_stem())
+}
+
+/// A cheap handle on one process-wide loaded predictor (weights are read once).
+#[derive(Clone)]
+pub struct SharedPredictor(pub std::sync::Arc<LearnedPredictor>);
+
+impl Predictor for SharedPredictor {
+    fn name(&self) -> &str {
+        NAME
+    }
+
+    fn predict(&self, input: &PredictorInput) -> fafp_core::error::Result<TargetFutures> {
+        self.0.predict(input)
+    }
+}
+
+/// The default predictor, loaded once per process; the error (as text) is cached too.
+pub fn default_shared() -> std::result::Result<SharedPredictor, String> {
+    static CELL: std::sync::OnceLock<std::result::Result<std::sync::Arc<LearnedPredictor>, String>> = std::sync::OnceLock::new();
+    CELL.get_or_init(|| load_default().map(std::sync::Arc::new).map_err(|e| e.to_string())).clone().map(SharedPredictor)
+}

@@ -1,0 +1,36 @@
+//! CI does not retrain: a few steps on synthetic records must lower the loss and write a loadable
+//! checkpoint.
+mod common;
+use fafp_core::rollout::{Predictor, PredictorInput, UavState};
+use fafp_predictor_net::data::prepare_all;
+use fafp_predictor_net::train::{train, TrainEvent, TrainOptions};
+use fafp_predictor_net::{synthetic, Config, LearnedPredictor};
+
+#[test]
+fn a_few_steps_lower_the_loss() {
+    let cfg = Config::tiny();
+    let tr = prepare_all(&synthetic::samples(64, 2, cfg.history, cfg.horizon, cfg.dt), &cfg).unwrap();
+    let va = prepare_all(&synthetic::samples(16, 3, cfg.history, cfg.horizon, cfg.dt), &cfg).unwrap();
+    let stem = common::tmp("smoke").join("p");
+    let opts = TrainOptions { epochs: 6, batch: 16, lr: 3e-3, ..Default::default() };
+    let mut losses = vec![];
+    let rep = train(&cfg, &tr, &va, &opts, &stem, &mut |e| {
+        if let TrainEvent::Step { loss, .. } = e {
+            losses.push(loss)
+        }
+    })
+    .unwrap();
+    assert_eq!(rep.steps, 24);
+    let first = rep.epochs.first().unwrap().val.loss;
+    let last = rep.epochs.iter().map(|e| e.val.loss).fold(f64::INFINITY, f64::min);
+    assert!(last < first, "val loss did not decrease: {first} -> {last}");
+    let head: f64 = losses[..4].iter().sum::<f64>() / 4.0;
+    let tail: f64 = losses[losses.len() - 4..].iter().sum::<f64>() / 4.0;
+    assert!(tail < head, "train loss did not decrease: {head} -> {tail}");
+    // The best checkpoint loads and predicts.
+    let p = LearnedPredictor::load(&stem).unwrap();
+    let s = &synthetic::samples(1, 9, cfg.history, cfg.horizon, cfg.dt)[0];
+    let f = p.predict(&PredictorInput { target_history: &s.history, obstacles: &s.obstacles, uav: UavState::default(), dt: cfg.dt, horizon: cfg.horizon, k: cfg.k }).unwrap();
+    assert!(f.is_finite());
+    assert_eq!((f.hypotheses.len(), f.hypotheses[0].len()), (cfg.k, cfg.horizon));
+}
