@@ -17,7 +17,7 @@ impl Default for ConstantVelocityPredictor {
 }
 
 /// Least-squares velocity over the last `n` samples (spacing dt).
-fn velocity_fit(h: &[Vec3], n: usize, dt: f32) -> Vec3 {
+pub fn velocity_fit(h: &[Vec3], n: usize, dt: f32) -> Vec3 {
     let n = n.min(h.len());
     if n < 2 {
         return Vec3::zeros();

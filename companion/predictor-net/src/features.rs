@@ -16,23 +16,8 @@ pub const CTX_FEATS: usize = 12;
 /// Per obstacle point: canonical position (3), horizontal distance to the target (1).
 pub const POINT_FEATS: usize = 4;
 
-/// Least-squares velocity over the last `n` samples (spacing dt), as the constant-velocity baseline.
-pub fn velocity_fit(h: &[Vec3], n: usize, dt: f32) -> Vec3 {
-    let n = n.min(h.len());
-    if n < 2 {
-        return Vec3::zeros();
-    }
-    let s = &h[h.len() - n..];
-    let tm = (n as f32 - 1.0) / 2.0;
-    let pm: Vec3 = s.iter().sum::<Vec3>() / n as f32;
-    let (mut num, mut den) = (Vec3::zeros(), 0.0);
-    for (i, p) in s.iter().enumerate() {
-        let d = i as f32 - tm;
-        num += (p - pm) * d;
-        den += d * d;
-    }
-    num / (den * dt)
-}
+/// Least-squares velocity over the last `n` samples — the same fit the constant-velocity baseline uses.
+pub use fafp_core::predictor::velocity_fit;
 
 /// The rigid map ego ↔ target-canonical frame plus the constant-velocity state.
 #[derive(Clone, Copy, Debug)]
