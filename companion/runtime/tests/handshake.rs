@@ -130,8 +130,8 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
     let gaps = intervals(&rec.setpoints);
     let max_gap = gaps.iter().cloned().fold(0.0, f64::max);
     assert!(max_gap < 0.2, "max setpoint gap {max_gap}");
-    // hold: the last second before stop has constant position and zero velocity
-    let hold: Vec<_> = rec.setpoints.iter().filter(|s| s.t > stop_pub + 1.3).collect();
+    // hold: stale inputs → constant position, zero velocity (window ends before request_stop, whose own hold may differ)
+    let hold: Vec<_> = rec.setpoints.iter().filter(|s| s.t > stop_pub + 1.3 && s.t < stop_pub + 2.4).collect();
     assert!(hold.len() >= 10, "{}", hold.len());
     assert!(hold.iter().all(|s| s.pos == hold[0].pos && s.vel == [0.0; 3]), "hold setpoints constant");
     eprintln!("follow after {follow_at:?}; status {:#}", summary.status);
