@@ -19,7 +19,7 @@ def _run(a) -> int:
                     mavlink_port=a.mavlink_port, autopilot_port=a.autopilot_port, zenoh_endpoint=a.zenoh,
                     prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
-                    ready_timeout_s=a.ready_timeout, seed=a.seed)
+                    ready_timeout_s=a.ready_timeout, seed=a.seed, mavlink_signing_key=a.mavlink_signing_key)
     result = Runner(cfg).run()
     m = result.get("metrics") or {}
     summary = {k: m.get(k) for k in ("reference_rmse_m", "target_rmse_m", "cr", "stt@8", "str@8")} if m else {}
@@ -29,11 +29,20 @@ def _run(a) -> int:
 
 def _autopilot(a) -> int:
     from .autopilot import Autopilot
+    from .mavlink_link import SigningKeyError, load_signing_key
 
+    key = None
+    if a.mavlink_signing_key:
+        try:
+            key = load_signing_key(a.mavlink_signing_key, "--mavlink-signing-key")
+        except SigningKeyError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
     gcs = (("127.0.0.1", a.gcs_bind), ("127.0.0.1", a.gcs_port)) if a.gcs_port else None
-    ap = Autopilot(bind=("127.0.0.1", a.bind), remote=("127.0.0.1", a.remote), gcs=gcs).start()
+    ap = Autopilot(bind=("127.0.0.1", a.bind), remote=("127.0.0.1", a.remote), gcs=gcs, signing_key=key).start()
     print(f"autopilot: bound udp {ap.port}, sending to 127.0.0.1:{a.remote}"
-          + (f", GCS link {a.gcs_bind} -> {a.gcs_port}" if gcs else ""), flush=True)
+          + (f", GCS link {a.gcs_bind} -> {a.gcs_port}" if gcs else "")
+          + (", MAVLink 2 signing required" if key else ""), flush=True)
     try:
         end = time.time() + a.duration if a.duration > 0 else float("inf")
         while time.time() < end:
@@ -69,6 +78,9 @@ def main(argv=None) -> int:
     r.add_argument("--target-latency", type=float, default=0.0, help="s, delay before each target sample is sent")
     r.add_argument("--ready-timeout", type=float, default=60.0)
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
+                   help="internal autopilot requires MAVLink 2 signing with this key (64 hex characters); "
+                        "configure the companion with [mavlink] signing_key_file (e.g. --companion-arg --config ...)")
     r.set_defaults(fn=_run)
     ap = sub.add_parser("autopilot", help="run the PX4-compatible emulator alone")
     ap.add_argument("--bind", type=int, default=14580)
@@ -76,6 +88,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gcs-bind", type=int, default=18570)
     ap.add_argument("--gcs-port", type=int, default=0, help="also stream to this GCS port (PX4: 14550)")
     ap.add_argument("--duration", type=float, default=0.0, help="s, 0 = until Ctrl-C")
+    ap.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
+                    help="require MAVLink 2 signing with this key (file of 64 hex characters), as PX4 MAV_SIGN_CFG")
     ap.set_defaults(fn=_autopilot)
     a = p.parse_args(argv)
     return a.fn(a)

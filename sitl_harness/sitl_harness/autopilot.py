@@ -68,15 +68,17 @@ class SetpointRecord:
 class Autopilot:
     def __init__(self, params: Params | None = None, *, bind=("127.0.0.1", 14580),
                  remote=("127.0.0.1", 14540), gcs: tuple | None = None, sysid: int = 1,
-                 yaw_ned: float = 0.0, truth_rate_hz: float = 100.0):
+                 yaw_ned: float = 0.0, truth_rate_hz: float = 100.0, signing_key: bytes | None = None):
+        """`signing_key` (32 bytes): require MAVLink 2 signing on every link, as PX4 with MAV_SIGN_CFG;
+        unsigned / badly signed commands and setpoints are ignored and counted (`signing_counts()`)."""
         self.params = params or Params()
         self.sysid, self.compid = sysid, 1
         self.fdm = QuadFDM(self.params, yaw_ned=yaw_ned)
         self.ctl = MulticopterController(self.params.control, self.params.airframe)
         self.cmd = Commander(self.params.commander, self.params.control)
-        self.links = [UdpLink(bind, remote, sysid, self.compid)]
+        self.links = [UdpLink(bind, remote, sysid, self.compid, signing_key=signing_key)]
         if gcs is not None:
-            self.links.append(UdpLink(gcs[0], gcs[1], sysid, self.compid))
+            self.links.append(UdpLink(gcs[0], gcs[1], sysid, self.compid, signing_key=signing_key, link_id=1))
         self.streams = {mid: [iv, 0.0] for mid, iv in DEFAULT_STREAMS.items()}
         self.params_table = _param_table(self.params)
         self._lock = threading.Lock()
@@ -127,6 +129,17 @@ class Autopilot:
             out = list(self._truth)
             self._truth.clear()
         return out
+
+    def signing_counts(self) -> dict:
+        """Messages ignored by the signing policy, summed over links: {"unsigned": {name: n},
+        "bad_signature": {name: n}} (empty dicts when signing is off or nothing was ignored)."""
+        unsigned, bad = {}, {}
+        for link in self.links:
+            for name, n in list(link.ignored_unsigned.items()):
+                unsigned[name] = unsigned.get(name, 0) + n
+            for name, n in list(link.ignored_bad_signature.items()):
+                bad[name] = bad.get(name, 0) + n
+        return {"unsigned": unsigned, "bad_signature": bad}
 
     def drain_setpoints(self) -> list[SetpointRecord]:
         with self._lock:

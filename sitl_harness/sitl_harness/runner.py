@@ -65,6 +65,7 @@ class RunConfig:
     seed: int = 0
     after_death_s: float = 3.0                # keep recording this long after the companion dies
     scene_timeout_s: float = 120.0
+    mavlink_signing_key: Path | None = None   # internal autopilot requires MAVLink 2 signing with this key
 
 
 def _port_free(port: int, kind=socket.SOCK_DGRAM) -> bool:
@@ -171,7 +172,8 @@ class Runner:
                 self._collect(vehicle)
                 if cfg.autopilot == "internal":
                     result["autopilot"] = {"overruns": vehicle.overruns, "steps": vehicle.steps,
-                                           "received": vehicle.received}
+                                           "received": vehicle.received,
+                                           "signing_ignored": vehicle.signing_counts()}
                 vehicle.stop()
             if log is not None:
                 log.close()
@@ -198,10 +200,20 @@ class Runner:
         cfg = self.cfg
         if cfg.autopilot == "internal":
             from .autopilot import Autopilot
+            from .mavlink_link import SigningKeyError, load_signing_key
+            key = None
+            if cfg.mavlink_signing_key is not None:
+                try:
+                    key = load_signing_key(cfg.mavlink_signing_key, "--mavlink-signing-key")
+                except SigningKeyError as e:
+                    raise RunError(str(e)) from None
             ap = Autopilot(bind=("127.0.0.1", cfg.autopilot_port), remote=("127.0.0.1", cfg.mavlink_port),
-                           yaw_ned=yaw_enu_to_ned(scene.uav_start_yaw))
-            self.event("autopilot_started", port=ap.port, remote=cfg.mavlink_port)
+                           yaw_ned=yaw_enu_to_ned(scene.uav_start_yaw), signing_key=key)
+            self.event("autopilot_started", port=ap.port, remote=cfg.mavlink_port, signing=key is not None)
             return ap.start()
+        if cfg.mavlink_signing_key is not None:
+            raise RunError("--mavlink-signing-key applies to the internal autopilot only "
+                           "(a real PX4 keeps its own key: MAV_SIGN_CFG, SETUP_SIGNING)")
         if cfg.autopilot == "external":
             from .external import ExternalVehicle
             self.event("external_autopilot", url=cfg.mavlink_url)
@@ -213,7 +225,8 @@ class Runner:
         values = {"companion": cfg.companion, "scene": self.scene_path, "mission": cfg.mission or "",
                   "episode": cfg.episode, "out": self.out, "mavlink_port": cfg.mavlink_port,
                   "zenoh_endpoint": cfg.zenoh_endpoint, "prefix": cfg.prefix,
-                  "duration": self.scene.duration, "flight_altitude": self.scene.flight_altitude}
+                  "duration": self.scene.duration, "flight_altitude": self.scene.flight_altitude,
+                  "mavlink_signing_key": cfg.mavlink_signing_key or ""}
         cmd = _fmt(cfg.companion_cmd, values) + list(cfg.companion_args)
         self.event("companion_start", cmd=cmd)
         try:

@@ -16,7 +16,9 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Benchmark suite of embedded missions: id, ood or all (ignored when --mission is given).
+    /// Benchmark suite of embedded missions: id, ood or all (ignored when --mission is given); `paper`
+    /// runs every comparison, ablation and stress test of the paper and writes its tables
+    /// (beside the paper's numbers), the checked claims and the figures into --out.
     #[arg(long, default_value = "id")]
     pub suite: String,
     /// Comma-separated methods, e.g. future-mpc,direct-chase.
@@ -69,6 +71,9 @@ pub fn build_groups(missions: Vec<Mission>, limit: Option<usize>) -> Result<Vec<
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
+    if a.suite == "paper" && a.mission.is_empty() {
+        return crate::paper_suite::run(&a);
+    }
     let mut ms = if a.mission.is_empty() { missions::suite(&a.suite)? } else { a.mission.iter().map(|p| missions::load_file(p)).collect::<Result<_>>()? };
     if let Some(s) = a.seed {
         for m in &mut ms {
@@ -83,7 +88,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     registry::make_predictor_named(&a.predictor)?;
     if let Some(t) = a.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
+        // Only the first call in a process sets the global pool (the paper suite runs several benches).
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
     }
     let started = std::time::Instant::now();
     eprintln!("generating scenes for {} groups…", ms.len());

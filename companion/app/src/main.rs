@@ -7,6 +7,8 @@ mod clock;
 mod data_cmd;
 mod log_cmd;
 mod missions;
+mod paper_suite;
+mod monitor_cmd;
 mod plot;
 mod registry;
 mod report;
@@ -38,6 +40,8 @@ enum Cmd {
     Run(run_cmd::RunArgs),
     /// Inspect an MCAP flight log (`companion log summary FILE`).
     Log(log_cmd::LogArgs),
+    /// Watch a running companion over Zenoh, read-only: status, plan, setpoint, live (or --json).
+    Monitor(monitor_cmd::MonitorArgs),
     /// Train the flow planner (`planner`: base / v-pred) or the gated future adapter (`adapter`).
     Train(train_cmd::TrainArgs),
     /// Train the Mamba target predictor on the expert data and run its quality probe.
@@ -53,6 +57,7 @@ fn main() {
         Cmd::Data(a) => data_cmd::run(a),
         Cmd::Run(a) => run_cmd::run(a),
         Cmd::Log(a) => log_cmd::run(a),
+        Cmd::Monitor(a) => monitor_cmd::run(a),
         Cmd::Train(a) => train_cmd::run(a),
         Cmd::TrainPredictor(a) => train_predictor_cmd::run(a),
     };

@@ -7,6 +7,7 @@ use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use fafp_core::geometry::Obstacle;
 use fafp_core::metrics::episode_metrics;
+use fafp_core::mission::Mission;
 use fafp_core::rollout::{run_episode, EpisodeContext, EpisodeResult, RolloutOptions};
 use fafp_core::scene::{generate_episode, Scene};
 use plotters::prelude::*;
@@ -35,18 +36,23 @@ const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14), R
 
 pub fn run(a: PlotArgs) -> Result<()> {
     let m = missions::load_file(&a.mission)?;
-    let scene = generate_episode(&m, a.episode)?;
+    plot_mission(&m, a.episode, &a.methods, &a.out, a.show_plans)
+}
+
+/// Roll out `methods` on one episode of `m` and draw them (PNG at `out`).
+pub fn plot_mission(m: &Mission, episode: usize, methods: &[String], out: &Path, show_plans: bool) -> Result<()> {
+    let scene = generate_episode(m, episode)?;
     let ctx = EpisodeContext::new(&scene);
     let predictor = registry::make_predictor();
     let mut runs = vec![];
-    for name in &a.methods {
+    for name in methods {
         let mut p = registry::make_planner(name)?;
-        let res = run_episode(&ctx, &m, p.as_mut(), predictor.as_ref(), &WallClock::new(), RolloutOptions { future_bias: 0.0, record_plans: a.show_plans });
+        let res = run_episode(&ctx, m, p.as_mut(), predictor.as_ref(), &WallClock::new(), RolloutOptions { future_bias: 0.0, record_plans: show_plans });
         let met = episode_metrics(&res, m.rollout.dt, m.rollout.track_tolerance);
         runs.push((format!("{name}: ADE {:.2} CR {:.3} STT@8 {:.2}", met.ade, met.cr, met.stt), res));
     }
-    draw(&scene, &runs, &a.out, &format!("{} episode {}", m.name, a.episode))?;
-    eprintln!("wrote {}", a.out.display());
+    draw(&scene, &runs, out, &format!("{} episode {}", m.name, episode))?;
+    eprintln!("wrote {}", out.display());
     Ok(())
 }
 

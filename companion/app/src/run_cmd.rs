@@ -21,6 +21,9 @@ OFFBOARD, confirmed from the heartbeat → climb to the mission altitude → fol
 Stale target (> 1 s) or lidar (> 0.5 s) → hold. Leaving OFFBOARD is not fought (configurable).
 SIGINT/SIGTERM: hold, optional land, finalise the MCAP log, exit 0; a second signal exits at once.
 Monitoring out: <prefix>/status, <prefix>/setpoint (JSON), <prefix>/plan (foxglove.PosesInFrame).
+Watch it with `companion monitor --connect ENDPOINT`. Remote sessions can be made read-only
+([zenoh.access_control]) and the link TLS ([zenoh.tls]); the MCAP log survives a kill up to the last
+0.5 s flush (docs/RELIABILITY.md).
 Full reference: docs/INTERFACES.md, section \"companion run\"; every config key: mission_configs/companion.toml.")]
 pub struct RunArgs {
     /// Runtime config TOML (strict; default: built-in defaults = mission_configs/companion.toml).

@@ -9,6 +9,7 @@
 //! | [`geometry`] | obstacle primitives | hard-collision distance queries (parry3d) |
 //! | [`perception`] | scene cloud + UAV pose | ego-frame local obstacle points (R_obs, M) |
 //! | [`predictor`] | target history | K target-future hypotheses with logits |
+//! | [`follow_prior`] | UAV state + target path | obstacle-blind follow trajectory (Future-MPC reference, flow normalisation centre) |
 //! | [`planners`] | [`rollout::PlannerInput`] | H waypoints |
 //! | [`rollout`] | scene + planner + predictor + clock | executed states, per-replan records |
 //! | [`metrics`] | executed episodes | ADE, FDE, CR, jerk, STT@r, STR@r, time; bootstrap CIs |
@@ -19,6 +20,7 @@ pub mod ego;
 pub mod error;
 pub mod expert;
 pub mod flow;
+pub mod follow_prior;
 pub mod geometry;
 pub mod metrics;
 pub mod mission;

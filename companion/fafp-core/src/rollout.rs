@@ -81,6 +81,11 @@ pub trait Planner: Send {
     /// Called at the start of every episode (clears warm starts).
     fn reset(&mut self) {}
     fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>>;
+    /// Extra obstacle clearance (m) on top of the planner's own safety distances. The benchmark
+    /// executes plans exactly (margin 0); a real vehicle tracks its setpoints with some error, and
+    /// `companion run` adds its `planning.clearance_margin_m` here. Planners without a clearance
+    /// notion (direct-chase, the unrepaired flow planners) ignore it.
+    fn set_clearance_margin(&mut self, _margin: f32) {}
 }
 
 /// What a predictor sees. All vectors in the ego frame.

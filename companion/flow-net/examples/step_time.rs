@@ -25,6 +25,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             d,
         )?,
         aux: Tensor::randn(0f32, 1.0, (b, cfg.traj_tokens, aux_dim(&cfg)), d)?,
+        reference: Tensor::randn(
+            0f32,
+            1.0,
+            (b, cfg.traj_tokens, 3 * cfg.waypoints_per_token()),
+            d,
+        )?,
     };
     let x1 = Tensor::randn(
         0f32,

@@ -25,21 +25,35 @@ pub fn cond_batch(cfg: &Config, conds: &[&CondFeatures]) -> Result<CondBatch> {
             dev,
         )?,
         aux: Tensor::from_vec(cat(&|c| &c.aux), (b, cfg.traj_tokens, aux_dim(cfg)), dev)?,
+        reference: Tensor::from_vec(
+            cat(&|c| &c.reference)
+                .iter()
+                .map(|x| x / cfg.pos_scale)
+                .collect::<Vec<f32>>(),
+            (b, cfg.traj_tokens, 3 * cfg.waypoints_per_token()),
+            dev,
+        )?,
     })
 }
 
-/// Flat H×3 metres → normalised values (same layout).
-pub fn normalise(norm: &NormStats, x: &[f32]) -> Vec<f32> {
+/// Flat H×3 metres → normalised values (same layout) around the per-sample `centre` (H×3, m).
+pub fn normalise(norm: &NormStats, centre: &[f32], x: &[f32]) -> Vec<f32> {
     x.chunks(3)
+        .zip(centre.chunks(3))
         .enumerate()
-        .flat_map(|(k, p)| (0..3).map(move |a| (p[a] - norm.mean[k][a]) / norm.std[a]))
+        .flat_map(|(k, (p, c))| {
+            (0..3).map(move |a| (p[a] - c[a] - norm.mean[k][a]) / norm.std[k][a])
+        })
         .collect()
 }
 
-pub fn denormalise(norm: &NormStats, x: &[f32]) -> Vec<f32> {
+pub fn denormalise(norm: &NormStats, centre: &[f32], x: &[f32]) -> Vec<f32> {
     x.chunks(3)
+        .zip(centre.chunks(3))
         .enumerate()
-        .flat_map(|(k, p)| (0..3).map(move |a| p[a] * norm.std[a] + norm.mean[k][a]))
+        .flat_map(|(k, (p, c))| {
+            (0..3).map(move |a| p[a] * norm.std[k][a] + norm.mean[k][a] + c[a])
+        })
         .collect()
 }
 
@@ -47,7 +61,7 @@ pub fn denormalise(norm: &NormStats, x: &[f32]) -> Vec<f32> {
 pub fn target_batch(cfg: &Config, norm: &NormStats, samples: &[&Sample]) -> Result<Tensor> {
     let v: Vec<f32> = samples
         .iter()
-        .flat_map(|s| normalise(norm, &s.x1))
+        .flat_map(|s| normalise(norm, &s.cond.reference, &s.x1))
         .collect();
     Tensor::from_vec(
         v,

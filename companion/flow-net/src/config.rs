@@ -24,6 +24,17 @@ impl Variant {
     }
 }
 
+/// Centre of the trajectory normalisation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Prior {
+    /// x_n = (x − mean_k) / std_k: the network generates whole trajectories.
+    None,
+    /// x_n = (x − prior(c) − mean_k) / std_k with the obstacle-blind follow prior of the most
+    /// confident future: the network generates the expert's deviation from simple following.
+    Follow,
+}
+
 /// Architecture hyper-parameters; stored with the weights (sidecar JSON).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -59,6 +70,8 @@ pub struct Config {
     pub vel_scale: f32,
     pub acc_scale: f32,
     pub dt: f32,
+    /// Normalisation centre (see [`Prior`]).
+    pub prior: Prior,
 }
 
 impl Config {
@@ -86,6 +99,7 @@ impl Config {
             vel_scale: 4.0,
             acc_scale: 5.0,
             dt: 0.2,
+            prior: Prior::Follow,
         }
     }
 
@@ -186,25 +200,30 @@ impl Config {
     }
 }
 
-/// Trajectory normalisation: x_n = (x − mean_k) / std per waypoint k and axis.
+/// Trajectory normalisation: x_n = (x − c_k − mean_k) / std_k per waypoint k and axis, where c is the
+/// per-sample centre (the follow prior, or zero; see [`Prior`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NormStats {
-    /// H × 3 mean expert waypoint (ego frame, m).
+    /// H × 3 mean of the expert waypoints minus their centre (ego frame, m).
     pub mean: Vec<[f32; 3]>,
-    /// Per-axis standard deviation (m) of the expert waypoints around that mean.
-    pub std: [f32; 3],
+    /// H × 3 standard deviation (m) around that mean, floored at [`NormStats::STD_FLOOR`].
+    pub std: Vec<[f32; 3]>,
 }
 
 impl NormStats {
+    /// Smallest std (m): early waypoints are nearly determined by the UAV state, and the noise a
+    /// sampler draws there must not vanish.
+    pub const STD_FLOOR: f32 = 0.02;
+
     pub fn identity(horizon: usize) -> Self {
         NormStats {
             mean: vec![[0.0; 3]; horizon],
-            std: [1.0; 3],
+            std: vec![[1.0; 3]; horizon],
         }
     }
 
-    /// Statistics of a set of H-waypoint trajectories.
+    /// Statistics of a set of H-waypoint trajectories (already minus their centres).
     pub fn fit(trajs: &[&[[f32; 3]]], horizon: usize) -> Result<Self> {
         if trajs.is_empty() {
             return Err(FlowNetError::Data(
@@ -220,29 +239,32 @@ impl NormStats {
                 }
             }
         }
-        let mut var = [0f64; 3];
+        let mut var = vec![[0f64; 3]; horizon];
         for t in trajs {
             for (k, p) in t.iter().take(horizon).enumerate() {
                 for a in 0..3 {
-                    var[a] += (p[a] as f64 - mean[k][a]).powi(2) / (n * horizon as f64);
+                    var[k][a] += (p[a] as f64 - mean[k][a]).powi(2) / n;
                 }
             }
         }
-        let std = var.map(|v| (v.sqrt() as f32).max(0.05));
         Ok(NormStats {
             mean: mean.iter().map(|m| m.map(|x| x as f32)).collect(),
-            std,
+            std: var
+                .iter()
+                .map(|v| v.map(|x| (x.sqrt() as f32).max(Self::STD_FLOOR)))
+                .collect(),
         })
     }
 
     pub fn validate(&self, horizon: usize) -> Result<()> {
-        if self.mean.len() != horizon {
+        if self.mean.len() != horizon || self.std.len() != horizon {
             return Err(FlowNetError::Config(format!(
-                "normalisation mean has {} waypoints, horizon is {horizon}",
-                self.mean.len()
+                "normalisation mean / std have {} / {} waypoints, horizon is {horizon}",
+                self.mean.len(),
+                self.std.len()
             )));
         }
-        if !self.std.iter().all(|s| s.is_finite() && *s > 0.0)
+        if !self.std.iter().flatten().all(|s| s.is_finite() && *s > 0.0)
             || !self.mean.iter().flatten().all(|m| m.is_finite())
         {
             return Err(FlowNetError::Config(

@@ -72,6 +72,9 @@ pub fn record_sample(
     let raw = RawCondition {
         uav: [s.position, s.velocity, s.acceleration],
         band: [l.z_min, l.z_max, l.altitude],
+        max_speed: l.max_speed,
+        max_accel: l.max_accel,
+        dt: rec.dt,
         history: &rec.target_history,
         obstacles: &rec.obstacles,
         futures: &futures,

@@ -1,7 +1,11 @@
 //! Raw planner inputs → fixed-size, scaled feature arrays. One function serves training (expert
 //! records) and inference (`PlannerInput`), so the two cannot drift.
-use crate::config::Config;
+use crate::config::{Config, Prior};
 use crate::error::{FlowNetError, Result};
+use fafp_core::follow_prior::{follow_prior, lagged_target_path};
+use fafp_core::planners::FOLLOW_DISTANCE;
+use fafp_core::rollout::Limits;
+use fafp_core::Vec3;
 
 /// Per-sample condition features (flat, row-major).
 #[derive(Clone, Debug, PartialEq)]
@@ -16,6 +20,10 @@ pub struct CondFeatures {
     pub fut: Vec<f32>,
     /// traj_tokens × (3·wpt + 1): most confident future chunk / pos_scale and relative timestamp.
     pub aux: Vec<f32>,
+    /// H × 3 (m, ego): the obstacle-blind follow prior (`fafp_core::follow_prior`) of the most
+    /// confident future — the centre of the trajectory normalisation; zeros when `cfg.prior` is
+    /// `none`. The network also sees it (/ pos_scale) as a per-trajectory-token bias.
+    pub reference: Vec<f32>,
 }
 
 pub fn fut_dim(cfg: &Config) -> usize {
@@ -35,6 +43,10 @@ pub struct RawCondition<'a> {
     pub uav: [[f32; 3]; 3],
     /// z_min, z_max, altitude.
     pub band: [f32; 3],
+    /// Speed and acceleration limits (m/s, m/s²) and the waypoint spacing (s), for the prior.
+    pub max_speed: f32,
+    pub max_accel: f32,
+    pub dt: f32,
     pub history: &'a [[f32; 3]],
     pub obstacles: &'a [[f32; 3]],
     pub futures: &'a [Vec<[f32; 3]>],
@@ -58,9 +70,10 @@ pub fn build(cfg: &Config, raw: &RawCondition) -> Result<CondFeatures> {
         || !raw.history.iter().all(finite)
         || !raw.uav.iter().all(finite)
         || !raw.band.iter().all(|x| x.is_finite())
+        || !(raw.max_speed > 0.0 && raw.max_accel > 0.0 && raw.dt > 0.0)
     {
         return Err(FlowNetError::Input(
-            "UAV state or target history empty / non-finite".into(),
+            "UAV state, limits or target history empty / non-finite".into(),
         ));
     }
     if raw.futures.is_empty()
@@ -144,11 +157,32 @@ pub fn build(cfg: &Config, raw: &RawCondition) -> Result<CondFeatures> {
         }
         aux.push(((t * wpt) as f32 + 0.5 * wpt as f32) / span);
     }
+    let reference = match cfg.prior {
+        Prior::None => vec![0f32; cfg.horizon * 3],
+        Prior::Follow => {
+            let v = |q: &[f32; 3]| Vec3::new(q[0], q[1], q[2]);
+            let history: Vec<Vec3> = raw.history.iter().map(v).collect();
+            let future: Vec<Vec3> = raw.futures[best][..cfg.horizon].iter().map(v).collect();
+            let path = lagged_target_path(&history, &future, raw.dt, FOLLOW_DISTANCE);
+            let limits = Limits {
+                max_speed: raw.max_speed,
+                max_accel: raw.max_accel,
+                z_min: raw.band[0],
+                z_max: raw.band[1],
+                altitude: raw.band[2],
+            };
+            follow_prior(v(&p), v(&raw.uav[1]), &path, raw.dt, &limits)
+                .iter()
+                .flat_map(|q| [q.x, q.y, q.z])
+                .collect()
+        }
+    };
     Ok(CondFeatures {
         obs,
         uav,
         hist,
         fut,
         aux,
+        reference,
     })
 }

@@ -5,6 +5,7 @@
 //! | [`config`] | presets (`compact`, `paper`, `tiny`), variant, normalisation statistics |
 //! | [`features`] | raw inputs → scaled fixed-size features (shared by training and inference) |
 //! | [`nn`], [`model`] | layers and the flow Transformer (+ gated future adapter) |
+//! | [`fast`] | the same network for single-sample inference without candle's per-op overhead |
 //! | [`checkpoint`] | safetensors + JSON sidecar; strict name/shape checks on load |
 //! | [`data`], [`batch`] | expert JSONL → samples → tensors |
 //! | [`optim`], [`train`] | AdamW + clipping, the resumable training loop |
@@ -14,6 +15,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod data;
 pub mod error;
+pub mod fast;
 pub mod features;
 pub mod model;
 pub mod nn;

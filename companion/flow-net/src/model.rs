@@ -11,14 +11,14 @@ use candle_nn::{Init, VarBuilder};
 const TIME_FREQS: usize = 16;
 
 #[derive(Clone, Debug)]
-struct Block {
-    ln1: Ln,
-    sa: Attn,
-    ln2: Ln,
-    ln_c: Ln,
-    xa: Attn,
-    ln3: Ln,
-    ff: Mlp,
+pub(crate) struct Block {
+    pub(crate) ln1: Ln,
+    pub(crate) sa: Attn,
+    pub(crate) ln2: Ln,
+    pub(crate) ln_c: Ln,
+    pub(crate) xa: Attn,
+    pub(crate) ln3: Ln,
+    pub(crate) ff: Mlp,
 }
 
 impl Block {
@@ -47,24 +47,27 @@ impl Block {
 /// g = σ(G(Pool(Z_aux))), α = α_max·tanh(a). Z_aux = learnable prefix (length P) ++ horizon-aligned
 /// tokens of the most confident future.
 #[derive(Clone, Debug)]
-struct Adapter {
-    aux: Mlp,
-    aux_pos: Tensor,
-    prefix: Tensor,
-    ln_h: Ln,
-    ln_z: Ln,
-    xa: Attn,
-    down: Linear,
-    up: Linear,
-    gate: Linear,
-    alpha_raw: Tensor,
-    alpha_max: f64,
+pub(crate) struct Adapter {
+    pub(crate) aux: Mlp,
+    pub(crate) aux_pos: Tensor,
+    pub(crate) prefix: Tensor,
+    pub(crate) ln_h: Ln,
+    pub(crate) ln_z: Ln,
+    pub(crate) xa: Attn,
+    pub(crate) down: Linear,
+    pub(crate) up: Linear,
+    pub(crate) gate: Linear,
+    pub(crate) alpha_raw: Tensor,
+    pub(crate) alpha_max: f64,
 }
 
 /// Per-replan (or per-batch) condition: cross-attention K/V of every block and the adapter's.
 #[derive(Clone, Debug)]
 pub struct Cond {
     kv: Vec<Kv>,
+    /// Embedding of the follow prior per trajectory token, [B, T, d]: tells each token where its
+    /// normalised residual sits in the ego frame (obstacle tokens are in ego metres).
+    traj_bias: Tensor,
     /// Adapter K/V and its residual scale α·g, [B, 1, 1].
     adapter: Option<(Kv, Tensor)>,
 }
@@ -76,25 +79,28 @@ pub struct CondBatch {
     pub hist: Tensor,
     pub fut: Tensor,
     pub aux: Tensor,
+    /// Follow prior / pos_scale, [B, T, 3·wpt].
+    pub reference: Tensor,
 }
 
 #[derive(Clone, Debug)]
 pub struct FlowNet {
     pub cfg: Config,
     pub variant: Variant,
-    traj_in: Linear,
-    traj_pos: Tensor,
-    time: Mlp,
-    freqs: Tensor,
-    obs_pt: Mlp,
-    uav: Mlp,
-    hist: Mlp,
-    fut: Mlp,
-    cond_pos: Tensor,
-    blocks: Vec<Block>,
-    ln_f: Ln,
-    head: Linear,
-    adapter: Option<Adapter>,
+    pub(crate) traj_in: Linear,
+    pub(crate) ref_in: Mlp,
+    pub(crate) traj_pos: Tensor,
+    pub(crate) time: Mlp,
+    pub(crate) freqs: Tensor,
+    pub(crate) obs_pt: Mlp,
+    pub(crate) uav: Mlp,
+    pub(crate) hist: Mlp,
+    pub(crate) fut: Mlp,
+    pub(crate) cond_pos: Tensor,
+    pub(crate) blocks: Vec<Block>,
+    pub(crate) ln_f: Ln,
+    pub(crate) head: Linear,
+    pub(crate) adapter: Option<Adapter>,
 }
 
 fn emb(vb: &VarBuilder, shape: (usize, usize), name: &str) -> Result<Tensor> {
@@ -139,6 +145,7 @@ impl FlowNet {
             cfg: cfg.clone(),
             variant,
             traj_in: linear(w3, d, vb.pp("traj_in"))?,
+            ref_in: Mlp::new(w3, d, d, vb.pp("ref_in"))?,
             traj_pos: emb(&vb, (cfg.traj_tokens, d), "traj_pos")?,
             time: Mlp::new(2 * TIME_FREQS, d, d, vb.pp("time"))?,
             freqs: Tensor::from_vec(freqs, (1, TIME_FREQS), &Device::Cpu)?,
@@ -196,7 +203,12 @@ impl FlowNet {
                 Some((a.xa.kv(&zf)?, scale))
             }
         };
-        Ok(Cond { kv, adapter })
+        let traj_bias = self.ref_in.forward(&c.reference)?;
+        Ok(Cond {
+            kv,
+            traj_bias,
+            adapter,
+        })
     }
 
     fn adapter_tokens(&self, a: &Adapter, aux: &Tensor) -> Result<Tensor> {
@@ -214,7 +226,8 @@ impl FlowNet {
             .traj_in
             .forward(x)?
             .broadcast_add(&self.traj_pos)?
-            .broadcast_add(&temb)?;
+            .broadcast_add(&temb)?
+            .add(&cond.traj_bias)?;
         for (blk, kv) in self.blocks.iter().zip(&cond.kv) {
             h = blk.forward(&h, kv, fused)?;
         }

@@ -9,8 +9,8 @@ use candle_nn::{Init, VarBuilder};
 #[derive(Clone, Debug)]
 pub struct Linear {
     wt: Tensor,
-    b: Tensor,
-    w: Tensor,
+    pub(crate) b: Tensor,
+    pub(crate) w: Tensor,
 }
 
 pub fn linear(i: usize, o: usize, vb: VarBuilder) -> Result<Linear> {
@@ -41,8 +41,8 @@ impl Module for Linear {
 
 #[derive(Clone, Debug)]
 pub struct Ln {
-    w: Tensor,
-    b: Tensor,
+    pub(crate) w: Tensor,
+    pub(crate) b: Tensor,
 }
 
 impl Ln {
@@ -64,8 +64,8 @@ impl Ln {
 /// Two-layer MLP with erf-GELU.
 #[derive(Clone, Debug)]
 pub struct Mlp {
-    a: Linear,
-    b: Linear,
+    pub(crate) a: Linear,
+    pub(crate) b: Linear,
 }
 
 impl Mlp {
@@ -83,10 +83,10 @@ impl Mlp {
 /// Multi-head attention; keys/values can be computed once and reused (condition tokens).
 #[derive(Clone, Debug)]
 pub struct Attn {
-    q: Linear,
-    k: Linear,
-    v: Linear,
-    o: Linear,
+    pub(crate) q: Linear,
+    pub(crate) k: Linear,
+    pub(crate) v: Linear,
+    pub(crate) o: Linear,
     heads: usize,
 }
 

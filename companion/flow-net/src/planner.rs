@@ -3,6 +3,7 @@
 //! Futures come from `PlannerInput::futures`, i.e. from whichever predictor the caller runs.
 use crate::batch::{cond_batch, denormalise, normalise};
 use crate::checkpoint::Model;
+use crate::fast::{FastCond, FastNet, FastScratch};
 use crate::config::Variant;
 use crate::error::{FlowNetError, Result};
 use crate::features::{build, RawCondition};
@@ -36,27 +37,55 @@ pub fn weights_file(dir: &Path, planner: &str) -> PathBuf {
     dir.join(format!("{planner}.safetensors"))
 }
 
-static CACHE: OnceLock<Mutex<HashMap<PathBuf, Arc<Model>>>> = OnceLock::new();
+/// A loaded network: the candle model (training definition) and its fast inference copy.
+#[derive(Clone)]
+pub struct Loaded {
+    pub model: Arc<Model>,
+    pub fast: Arc<FastNet>,
+}
 
-/// Load (once per process and path) a model.
-pub fn load_cached(path: &Path, variant: Variant) -> Result<Arc<Model>> {
+impl Loaded {
+    pub fn new(model: Arc<Model>) -> Result<Self> {
+        let fast = Arc::new(FastNet::new(&model.net)?);
+        Ok(Loaded { model, fast })
+    }
+}
+
+static CACHE: OnceLock<Mutex<HashMap<PathBuf, Loaded>>> = OnceLock::new();
+
+/// Load (once per process and path) a model and its fast inference copy.
+pub fn load_cached(path: &Path, variant: Variant) -> Result<Loaded> {
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     if let Some(m) = cache.lock().ok().and_then(|c| c.get(path).cloned()) {
-        if m.net.variant == variant {
+        if m.model.net.variant == variant {
             return Ok(m);
         }
     }
-    let m = Arc::new(Model::load(path, Some(variant))?);
+    let m = Loaded::new(Arc::new(Model::load(path, Some(variant))?))?;
     if let Ok(mut c) = cache.lock() {
         c.insert(path.to_path_buf(), m.clone());
     }
     Ok(m)
 }
 
+/// Which forward pass serves `predict_clean`: the hand-fused one (default) or candle's (the
+/// training definition, kept for parity checks; `tests/fast_parity.rs` pins the two within 1e-4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    Fast,
+    Candle,
+}
+
 pub struct FlowDenoiser {
     name: String,
     model: Arc<Model>,
+    fast: Arc<FastNet>,
+    backend: Backend,
+    scratch: FastScratch,
+    fast_cond: Option<FastCond>,
     cond: Option<Cond>,
+    /// This replan's normalisation centre (H × 3, m; the follow prior).
+    centre: Vec<f32>,
 }
 
 fn a3(v: &Vec3) -> [f32; 3] {
@@ -64,12 +93,22 @@ fn a3(v: &Vec3) -> [f32; 3] {
 }
 
 impl FlowDenoiser {
-    pub fn new(name: &str, model: Arc<Model>) -> Self {
+    pub fn new(name: &str, loaded: Loaded) -> Self {
         FlowDenoiser {
             name: name.into(),
-            model,
+            scratch: loaded.fast.scratch(),
+            model: loaded.model,
+            fast: loaded.fast,
+            backend: Backend::Fast,
+            fast_cond: None,
             cond: None,
+            centre: vec![],
         }
+    }
+
+    pub fn with_backend(mut self, backend: Backend) -> Self {
+        self.backend = backend;
+        self
     }
 
     /// Load `flow-base` | `flow-adapter` | `flow-vpred` weights from `dir` (see [`weights_dir`]),
@@ -111,23 +150,28 @@ impl FlowDenoiser {
                 input.limits.z_max,
                 input.limits.altitude,
             ],
+            max_speed: input.limits.max_speed,
+            max_accel: input.limits.max_accel,
+            dt: input.dt,
             history: &hist,
             obstacles: &obs,
             futures: &futures,
             logits: &input.futures.logits,
         };
         let f = build(cfg, &raw)?;
-        let cb = cond_batch(cfg, &[&f])?;
-        self.cond = Some(self.model.net.condition(&cb, None, true)?);
+        match self.backend {
+            Backend::Fast => self.fast_cond = Some(self.fast.condition(&f)?),
+            Backend::Candle => {
+                let cb = cond_batch(cfg, &[&f])?;
+                self.cond = Some(self.model.net.condition(&cb, None, true)?);
+            }
+        }
+        self.centre = f.reference;
         Ok(())
     }
 
     fn predict_impl(&mut self, x: &[Vec3], lambda: f32) -> Result<Vec<Vec3>> {
         let cfg = &self.model.net.cfg;
-        let cond = self
-            .cond
-            .as_ref()
-            .ok_or_else(|| FlowNetError::Input("predict_clean before condition".into()))?;
         if x.len() != cfg.horizon
             || !x.iter().all(|p| p.iter().all(|v| v.is_finite()))
             || !lambda.is_finite()
@@ -138,19 +182,32 @@ impl FlowDenoiser {
             )));
         }
         let flat: Vec<f32> = x.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-        let xn = Tensor::from_vec(
-            normalise(&self.model.norm, &flat),
-            (1, cfg.traj_tokens, 3 * cfg.waypoints_per_token()),
-            &Device::Cpu,
-        )?;
-        let lam = Tensor::new(&[lambda], &Device::Cpu)?;
-        let out = self
-            .model
-            .net
-            .predict_x1(&xn, &lam, cond, true)?
-            .flatten_all()?
-            .to_vec1::<f32>()?;
-        let m = denormalise(&self.model.norm, &out);
+        let xn = normalise(&self.model.norm, &self.centre, &flat);
+        let not_conditioned = || FlowNetError::Input("predict_clean before condition".into());
+        let out = match self.backend {
+            Backend::Fast => {
+                let cond = self.fast_cond.as_ref().ok_or_else(not_conditioned)?;
+                let mut out = vec![0f32; xn.len()];
+                self.fast
+                    .predict_x1_with(cond, &xn, lambda, &mut out, &mut self.scratch)?;
+                out
+            }
+            Backend::Candle => {
+                let cond = self.cond.as_ref().ok_or_else(not_conditioned)?;
+                let xt = Tensor::from_vec(
+                    xn,
+                    (1, cfg.traj_tokens, 3 * cfg.waypoints_per_token()),
+                    &Device::Cpu,
+                )?;
+                let lam = Tensor::new(&[lambda], &Device::Cpu)?;
+                self.model
+                    .net
+                    .predict_x1(&xt, &lam, cond, true)?
+                    .flatten_all()?
+                    .to_vec1::<f32>()?
+            }
+        };
+        let m = denormalise(&self.model.norm, &self.centre, &out);
         if !m.iter().all(|v| v.is_finite()) {
             return Err(FlowNetError::Input(
                 "network produced a non-finite trajectory".into(),
@@ -170,15 +227,29 @@ impl Denoiser for FlowDenoiser {
     fn predict_clean(&mut self, x: &[Vec3], lambda: f32) -> fafp_core::Result<Vec<Vec3>> {
         Ok(self.predict_impl(x, lambda)?)
     }
-    fn noise_std(&self) -> Vec3 {
-        let s = self.model.norm.std;
-        Vec3::new(s[0], s[1], s[2])
+    fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
+        let s = &self.model.norm.std;
+        (0..horizon)
+            .map(|k| {
+                s.get(k)
+                    .or(s.last())
+                    .map(|p| Vec3::new(p[0], p[1], p[2]))
+                    .unwrap_or_else(|| Vec3::repeat(1.0))
+            })
+            .collect()
     }
+    /// Follow prior of the current condition + mean residual.
     fn noise_mean(&self, horizon: usize) -> Vec<Vec3> {
         let m = &self.model.norm.mean;
         (0..horizon)
             .map(|k| {
-                m.get(k)
+                let c = self
+                    .centre
+                    .get(3 * k..3 * k + 3)
+                    .map(|c| Vec3::new(c[0], c[1], c[2]))
+                    .unwrap_or_else(Vec3::zeros);
+                c + m
+                    .get(k)
                     .or(m.last())
                     .map(|p| Vec3::new(p[0], p[1], p[2]))
                     .unwrap_or_else(Vec3::zeros)
@@ -217,14 +288,14 @@ impl FlowPlanner {
         })
     }
 
-    pub fn from_model(name: &str, model: Arc<Model>) -> Self {
-        FlowPlanner {
-            den: FlowDenoiser::new(name, model),
+    pub fn from_model(name: &str, model: Arc<Model>) -> Result<Self> {
+        Ok(FlowPlanner {
+            den: FlowDenoiser::new(name, Loaded::new(model)?),
             config: SamplerConfig {
                 steps: STEPS,
                 ..SamplerConfig::default()
             },
-        }
+        })
     }
 
     /// Same network with another sampler configuration (e.g. embedded RSEPSS).
@@ -245,5 +316,8 @@ impl Planner for FlowPlanner {
     fn plan(&mut self, input: &PlannerInput) -> fafp_core::Result<Vec<Vec3>> {
         self.den.condition(input)?;
         sample(&mut self.den, input, &self.config)
+    }
+    fn set_clearance_margin(&mut self, margin: f32) {
+        self.config = self.config.with_clearance_margin(margin);
     }
 }

@@ -291,9 +291,15 @@ pub fn build_model(
                         .into(),
                 ));
             }
+            // Statistics of the expert minus each sample's normalisation centre.
             let trajs: Vec<Vec<[f32; 3]>> = train
                 .iter()
-                .map(|s| s.x1.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+                .map(|s| {
+                    s.x1.chunks(3)
+                        .zip(s.cond.reference.chunks(3))
+                        .map(|(x, c)| [x[0] - c[0], x[1] - c[1], x[2] - c[2]])
+                        .collect()
+                })
                 .collect();
             let norm = NormStats::fit(
                 &trajs.iter().map(|t| t.as_slice()).collect::<Vec<_>>(),

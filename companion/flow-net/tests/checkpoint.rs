@@ -32,9 +32,11 @@ fn round_trip_gives_identical_plans() {
     let b = Arc::new(Model::load(&p, None).unwrap());
     let s = common::scenario(3, 64);
     let pa = FlowPlanner::from_model("flow-adapter", a)
+        .unwrap()
         .plan(&common::input(&s, 7))
         .unwrap();
     let pb = FlowPlanner::from_model("flow-adapter", b)
+        .unwrap()
         .plan(&common::input(&s, 7))
         .unwrap();
     assert_eq!(pa, pb);
@@ -144,7 +146,7 @@ fn fused_inference_matches_training_path() {
 fn denoiser_rejects_bad_input() {
     let cfg = Config::tiny();
     let m = Arc::new(Model::fresh(&cfg, Variant::Base, NormStats::identity(cfg.horizon)).unwrap());
-    let mut p = FlowPlanner::from_model("flow-base", m);
+    let mut p = FlowPlanner::from_model("flow-base", m).unwrap();
     let s = common::scenario(1, 64);
     let d = p.denoiser();
     assert!(d

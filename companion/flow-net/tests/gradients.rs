@@ -67,7 +67,7 @@ fn presets_build_with_expected_sizes() {
     let p = Config::paper();
     assert_eq!((p.d_model, p.layers, p.heads, p.traj_tokens, p.obs_tokens()), (256, 6, 8, 64, 128));
     let m = Model::fresh(&c, Variant::Base, NormStats::identity(64)).unwrap();
-    assert_eq!(m.param_count(), 1_154_252);
+    assert_eq!(m.param_count(), 1_172_428, "compact incl. the follow-prior token bias MLP");
     let m = Model::fresh(&p, Variant::Adapter, NormStats::identity(64)).unwrap();
     assert!(m.param_count() > 6_000_000);
     assert!(Config::preset("huge").is_err());

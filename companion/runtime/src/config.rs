@@ -49,6 +49,46 @@ pub struct MavlinkCfg {
     /// Autopilot lost when no heartbeat for this long (s).
     #[serde(default = "d_hb_timeout")]
     pub heartbeat_timeout_s: f64,
+    /// MAVLink 2 message signing: path of a file holding the 32-byte secret key as 64 hex characters
+    /// (surrounding whitespace ignored). Empty = signing off. When set, every outgoing frame is signed
+    /// and incoming unsigned or badly signed frames are dropped (counted). The key is never logged.
+    #[serde(default)]
+    pub signing_key_file: String,
+    /// Signature link id of our outgoing frames (0–255; one per link of this system).
+    #[serde(default)]
+    pub signing_link_id: u8,
+}
+
+impl MavlinkCfg {
+    /// The signing key from `signing_key_file` (`None` when signing is off). Errors name the field and
+    /// never contain the key or any of the file's content.
+    pub fn load_signing_key(&self) -> Result<Option<[u8; 32]>> {
+        if self.signing_key_file.is_empty() {
+            return Ok(None);
+        }
+        let f = "mavlink.signing_key_file";
+        let bytes = std::fs::read(&self.signing_key_file).map_err(|e| field_err(f, format!("{}: {e}", self.signing_key_file)))?;
+        parse_signing_key(&bytes).map(Some).map_err(|why| field_err(f, format!("{}: {why}", self.signing_key_file)))
+    }
+}
+
+/// A MAVLink 2 signing key file's content: exactly 64 hex characters (32 bytes), whitespace around
+/// them ignored. The error says what is wrong without echoing the content.
+pub fn parse_signing_key(content: &[u8]) -> std::result::Result<[u8; 32], String> {
+    let want = "must hold the 32-byte secret key as exactly 64 hex characters";
+    let text = std::str::from_utf8(content).map_err(|_| format!("{want} (the file is not text; a raw binary key is not accepted)"))?;
+    let hex = text.trim_matches(|c: char| c.is_ascii_whitespace());
+    if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        let n = hex.chars().count();
+        let non_hex = hex.chars().filter(|c| !c.is_ascii_hexdigit()).count();
+        return Err(format!("{want} (found {n} characters, {non_hex} of them not hex)"));
+    }
+    let mut key = [0u8; 32];
+    for (k, pair) in key.iter_mut().zip(hex.as_bytes().chunks_exact(2)) {
+        let digit = |b: u8| (b as char).to_digit(16).expect("checked hex") as u8;
+        *k = digit(pair[0]) << 4 | digit(pair[1]);
+    }
+    Ok(key)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -69,6 +109,54 @@ pub struct ZenohCfg {
     /// Key prefix, e.g. `fafp/uav0` (keys `<prefix>/target/track`, …).
     #[serde(default = "d_prefix")]
     pub prefix: String,
+    /// A Zenoh JSON5 config file loaded first (any Zenoh setting); the fields of this section
+    /// override its mode, endpoints, scouting, TLS files and access control. Empty = none.
+    #[serde(default)]
+    pub config_file: String,
+    /// Read-only remote monitoring: Zenoh access control in the companion's own session.
+    #[serde(default)]
+    pub access_control: AccessControlCfg,
+    /// Certificates for `tls/` endpoints (docs/RELIABILITY.md).
+    #[serde(default)]
+    pub tls: TlsCfg,
+}
+
+/// `[zenoh.access_control]`: when enabled, sessions on a *trusted* link (interface AND protocol
+/// listed) keep full access; every other session may only subscribe to `<prefix>/status`,
+/// `<prefix>/plan`, `<prefix>/setpoint` and receive those: its puts (inputs, anything), deletes,
+/// queries and other keys are dropped by Zenoh on arrival. See docs/RELIABILITY.md.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccessControlCfg {
+    #[serde(default)]
+    pub enabled: bool,
+    /// Trusted links are on one of these network interfaces (the companion's side of the link;
+    /// empty = any interface).
+    #[serde(default = "d_trusted_ifaces")]
+    pub trusted_interfaces: Vec<String>,
+    /// … and use one of these link protocols (`tcp`, `udp`, `tls`, `quic`, `unixsock-stream`, …;
+    /// empty = any protocol).
+    #[serde(default = "d_trusted_protocols")]
+    pub trusted_protocols: Vec<String>,
+}
+
+/// `[zenoh.tls]`: PEM files for `tls/` endpoints. Empty = not set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsCfg {
+    /// Server certificate chain presented on `tls/` listen endpoints.
+    #[serde(default)]
+    pub listen_certificate: String,
+    /// Its private key (keep it out of the repository).
+    #[serde(default)]
+    pub listen_private_key: String,
+    /// CA that verifies the other side: a router's certificate on `tls/` connect endpoints, client
+    /// certificates with `enable_mtls`.
+    #[serde(default)]
+    pub root_ca_certificate: String,
+    /// Require client certificates signed by `root_ca_certificate` on `tls/` listen endpoints.
+    #[serde(default)]
+    pub enable_mtls: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -117,6 +205,15 @@ pub struct PlanningCfg {
     /// there is no valid plan.
     #[serde(default = "d_min_period")]
     pub min_period_s: f64,
+    /// Added to the planner's obstacle clearance (m) for the vehicle's tracking error (0.2–0.4 m,
+    /// which the benchmark's exact execution never sees). Default 0: see mission_configs/companion.toml.
+    #[serde(default = "d_clearance_margin")]
+    pub clearance_margin_m: f32,
+    /// Replan from where the current plan says the vehicle should be (position, velocity,
+    /// acceleration at "now") instead of the measured state, while the two are closer than this
+    /// (m): consecutive plans then join without a setpoint jump. 0 = always from the measured state.
+    #[serde(default = "d_replan_from_plan")]
+    pub replan_from_plan_within_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -186,6 +283,10 @@ pub struct LogCfg {
     /// Target chunk size (bytes).
     #[serde(default = "d_chunk")]
     pub chunk_bytes: u64,
+    /// fdatasync the file after every chunk flush, so a power loss (not only a killed process)
+    /// also loses at most `flush_s` (docs/RELIABILITY.md).
+    #[serde(default = "d_true")]
+    pub fsync: bool,
 }
 
 fn d_planner() -> String { "future-mpc".into() }
@@ -196,6 +297,8 @@ fn d_hb_hz() -> f64 { 1.0 }
 fn d_hb_timeout() -> f64 { 3.0 }
 fn d_zmode() -> String { "peer".into() }
 fn d_prefix() -> String { "fafp/uav0".into() }
+fn d_trusted_ifaces() -> Vec<String> { vec!["lo".into()] }
+fn d_trusted_protocols() -> Vec<String> { vec!["tcp".into()] }
 fn d_true() -> bool { true }
 fn d_prestream() -> f64 { 1.0 }
 fn d_retry() -> f64 { 1.5 }
@@ -203,6 +306,8 @@ fn d_tries() -> u32 { 5 }
 fn d_alt_tol() -> f32 { 0.3 }
 fn d_stop_hold() -> f64 { 1.0 }
 fn d_min_period() -> f64 { 0.2 }
+fn d_clearance_margin() -> f32 { 0.0 }
+fn d_replan_from_plan() -> f32 { 0.0 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -213,13 +318,13 @@ fn d_fence_min() -> [f32; 3] { [-1.0e4, -1.0e4, 0.0] }
 fn d_fence_max() -> [f32; 3] { [1.0e4, 1.0e4, 0.0] }
 fn d_rt_prio() -> u8 { 20 }
 fn d_status_hz() -> f64 { 2.0 }
-fn d_flush() -> f64 { 1.0 }
+fn d_flush() -> f64 { 0.5 }
 fn d_chunk() -> u64 { 256 * 1024 }
 
 macro_rules! empty_default {
     ($($t:ty),*) => {$(impl Default for $t { fn default() -> Self { toml::from_str("").expect("all fields have defaults") } })*};
 }
-empty_default!(MavlinkCfg, ZenohCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, MonitorCfg, LogCfg);
+empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, MonitorCfg, LogCfg);
 
 impl Default for CompanionConfig {
     fn default() -> Self {
@@ -277,6 +382,24 @@ impl CompanionConfig {
         if p.is_empty() || p.starts_with('/') || p.ends_with('/') || p.contains(['*', '$', '?', '#']) {
             return Err(field_err("zenoh.prefix", "must be a plain key like `fafp/uav0` (no leading/trailing `/`, no wildcards)"));
         }
+        let acl = &self.zenoh.access_control;
+        if acl.enabled && acl.trusted_interfaces.is_empty() && acl.trusted_protocols.is_empty() {
+            return Err(field_err("zenoh.access_control.trusted_interfaces/trusted_protocols", "both empty would trust every session"));
+        }
+        const PROTOCOLS: [&str; 9] = ["tcp", "udp", "tls", "quic", "serial", "unixpipe", "unixsock-stream", "vsock", "ws"];
+        if let Some(p) = acl.trusted_protocols.iter().find(|p| !PROTOCOLS.contains(&p.as_str())) {
+            return Err(field_err("zenoh.access_control.trusted_protocols", format!("unknown protocol `{p}` (one of {})", PROTOCOLS.join(", "))));
+        }
+        if acl.trusted_interfaces.iter().any(|i| i.trim().is_empty()) {
+            return Err(field_err("zenoh.access_control.trusted_interfaces", "empty interface name"));
+        }
+        let tls = &self.zenoh.tls;
+        if self.zenoh.listen.iter().any(|e| e.starts_with("tls/")) && (tls.listen_certificate.is_empty() || tls.listen_private_key.is_empty()) {
+            return Err(field_err("zenoh.tls.listen_certificate/listen_private_key", "required by a tls/ listen endpoint"));
+        }
+        if tls.enable_mtls && tls.root_ca_certificate.is_empty() {
+            return Err(field_err("zenoh.tls.root_ca_certificate", "required by enable_mtls (it verifies client certificates)"));
+        }
         nonneg("offboard.prestream_s", self.offboard.prestream_s)?;
         pos("offboard.retry_s", self.offboard.retry_s)?;
         if self.offboard.max_tries == 0 {
@@ -286,6 +409,8 @@ impl CompanionConfig {
         nonneg("offboard.stop_hold_s", self.offboard.stop_hold_s)?;
         nonneg("planning.period_s", self.planning.period_s)?;
         nonneg("planning.min_period_s", self.planning.min_period_s)?;
+        nonneg("planning.clearance_margin_m", self.planning.clearance_margin_m as f64)?;
+        nonneg("planning.replan_from_plan_within_m", self.planning.replan_from_plan_within_m as f64)?;
         pos("inputs.target_stale_s", self.inputs.target_stale_s)?;
         pos("inputs.lidar_stale_s", self.inputs.lidar_stale_s)?;
         pos("inputs.point_buffer_s", self.inputs.point_buffer_s)?;
@@ -351,6 +476,33 @@ mod tests {
     }
 
     #[test]
+    fn signing_key_file_is_checked_and_never_echoed() {
+        let c = CompanionConfig::from_toml("[mavlink]\nsigning_key_file = \"\"\n").unwrap();
+        assert_eq!(c.mavlink.load_signing_key().unwrap(), None, "empty = signing off");
+        let hex = "00112233445566778899aabbccddeeff00112233445566778899AABBCCDDEEFF";
+        let k = parse_signing_key(format!("  {hex}\n").as_bytes()).unwrap();
+        assert_eq!((k[0], k[1], k[15], k[31]), (0x00, 0x11, 0xff, 0xff));
+        let secret = "5ec2e75ec2e75ec2e75ec2e75ec2e75ec2e75ec2e75ec2e75ec2e75ec2e7";
+        for bad in [&b""[..], secret.as_bytes(), format!("{secret}zzzz").as_bytes(), format!("{hex}00").as_bytes(), &[0x5e; 32][..], &[0xff; 64][..]] {
+            let e = parse_signing_key(bad).unwrap_err();
+            assert!(e.contains("64 hex characters"), "{e}");
+            assert!(!e.contains("5ec2e7") && !e.contains("5e5e"), "key material in the message: {e}");
+        }
+        let dir = std::env::temp_dir().join(format!("fafp-sigkey-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("short.key");
+        std::fs::write(&path, secret).unwrap();
+        let cfg = MavlinkCfg { signing_key_file: path.to_string_lossy().into_owned(), ..Default::default() };
+        let e = cfg.load_signing_key().unwrap_err().to_string();
+        assert!(e.contains("mavlink.signing_key_file") && !e.contains("5ec2e7"), "{e}");
+        std::fs::write(&path, hex).unwrap();
+        assert_eq!(cfg.load_signing_key().unwrap(), Some(k));
+        let missing = MavlinkCfg { signing_key_file: dir.join("nope.key").to_string_lossy().into_owned(), ..Default::default() };
+        assert!(missing.load_signing_key().unwrap_err().to_string().contains("mavlink.signing_key_file"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn overrides_win() {
         let o = Overrides { mavlink_url: Some("udpin:127.0.0.1:1".into()), zenoh_listen: vec!["tcp/127.0.0.1:2".into()], home_enu: Some([1.0, 2.0, 0.0]), ..Default::default() };
         let c = CompanionConfig::default().apply(o).unwrap();
@@ -358,5 +510,17 @@ mod tests {
         assert_eq!(c.zenoh.listen, vec!["tcp/127.0.0.1:2".to_string()]);
         assert_eq!(c.home_enu, [1.0, 2.0, 0.0]);
         assert!(CompanionConfig::default().apply(Overrides { zenoh_mode: Some("router".into()), ..Default::default() }).is_err());
+    }
+
+    #[test]
+    fn zenoh_security_fields_are_checked() {
+        let e = CompanionConfig::from_toml("[zenoh.access_control]\nenabled = true\ntrusted_protocols = [\"tcpp\"]\n").unwrap_err();
+        assert!(e.to_string().contains("trusted_protocols"), "{e}");
+        let e = CompanionConfig::from_toml("[zenoh.access_control]\nenabled = true\ntrusted_protocols = []\ntrusted_interfaces = []\n").unwrap_err();
+        assert!(e.to_string().contains("trust every session"), "{e}");
+        let e = CompanionConfig::from_toml("[zenoh]\nlisten = [\"tls/127.0.0.1:7448\"]\n").unwrap_err();
+        assert!(e.to_string().contains("zenoh.tls.listen_certificate"), "{e}");
+        let ok = CompanionConfig::from_toml("[zenoh]\nlisten = [\"tls/127.0.0.1:7448\"]\n[zenoh.tls]\nlisten_certificate = \"c.pem\"\nlisten_private_key = \"k.pem\"\n");
+        assert!(ok.is_ok(), "{ok:?}");
     }
 }

@@ -1,7 +1,8 @@
 //! MCAP flight log on its own thread: every input, plan, setpoint, vehicle message, status and
 //! event, on channels with schemas (protobuf Foxglove schemas or JSON Schema) so the file opens in
-//! Foxglove with no setup. Chunked; a chunk is closed and the file flushed at least every `flush_s`,
-//! so a killed process loses at most that much; [`LogHandle::finish`] writes the summary/footer.
+//! Foxglove with no setup. Chunked; a chunk is closed and written to the file at most `flush_s`
+//! after its first message, so a killed process loses at most that much (see [`start`]);
+//! [`LogHandle::finish`] writes the summary/footer.
 use crate::clock::UnixClock;
 use crate::config::LogCfg;
 use crate::error::{Result, RuntimeError};
@@ -138,9 +139,22 @@ impl LogHandle {
 }
 
 /// Start the logger thread writing `cfg.path`.
+///
+/// Crash safety (docs/RELIABILITY.md): chunks are built in memory (`disable_seeking`: the writer
+/// never goes back to patch a chunk header on disk) and written whole when closed — by size
+/// (`chunk_bytes`) or at the latest `flush_s` after the oldest unflushed message. So the file on
+/// disk is always the header, schemas, channels and complete chunks (plus, at worst, one chunk cut
+/// by the kill itself): a streaming reader recovers everything up to the last flush. With
+/// `fsync`, each flush is followed by `fdatasync` (power loss too, not only a killed process).
 pub fn start(cfg: &LogCfg) -> Result<(LogSender, LogHandle)> {
     let file = File::create(&cfg.path).map_err(|e| RuntimeError::Log(format!("{}: {e}", cfg.path)))?;
-    let opts = WriteOptions::new().compression(None).chunk_size(Some(cfg.chunk_bytes)).profile("fafp").library("fafp-runtime");
+    let sync_handle = if cfg.fsync { Some(file.try_clone()?) } else { None };
+    let opts = WriteOptions::new()
+        .compression(None)
+        .chunk_size(Some(cfg.chunk_bytes))
+        .disable_seeking(true)
+        .profile("fafp")
+        .library("fafp-runtime");
     let mut w = Writer::with_options(BufWriter::new(file), opts).map_err(|e| RuntimeError::Log(e.to_string()))?;
     let mut ids = BTreeMap::new();
     for t in TOPICS {
@@ -149,34 +163,49 @@ pub fn start(cfg: &LogCfg) -> Result<(LogSender, LogHandle)> {
         let id = w.add_channel(schema_id, t.name(), menc, &BTreeMap::new()).map_err(|e| RuntimeError::Log(e.to_string()))?;
         ids.insert(t, id);
     }
+    // Header, schemas and channels reach the file before the first message: a file cut at any
+    // point after this is readable.
+    w.flush().map_err(|e| RuntimeError::Log(e.to_string()))?;
     let (tx, rx) = channel::<Cmd>();
     let flush_every = Duration::from_secs_f64(cfg.flush_s);
     let thread = std::thread::Builder::new().name("mcap-log".into()).spawn(move || -> Result<LogCounts> {
         let err = |e: mcap::McapError| RuntimeError::Log(e.to_string());
+        let sync = |f: &Option<File>| -> Result<()> {
+            match f {
+                Some(f) => f.sync_data().map_err(|e| RuntimeError::Log(format!("fdatasync: {e}"))),
+                None => Ok(()),
+            }
+        };
         let mut counts = LogCounts::new();
         let mut seq: BTreeMap<Topic, u32> = BTreeMap::new();
-        let mut last_flush = Instant::now();
-        let mut dirty = false;
+        // Deadline of the open chunk: flush_s after its first message.
+        let mut deadline: Option<Instant> = None;
         loop {
-            match rx.recv_timeout(flush_every / 4) {
+            let wait = match deadline {
+                Some(d) => d.saturating_duration_since(Instant::now()),
+                None => Duration::from_secs(3600),
+            };
+            match rx.recv_timeout(wait) {
                 Ok(Cmd::Record { topic, log_time, publish_time, data }) => {
                     let s = seq.entry(topic).or_insert(0);
                     *s += 1;
                     let h = MessageHeader { channel_id: ids[&topic], sequence: *s, log_time, publish_time };
                     w.write_to_known_channel(&h, &data).map_err(err)?;
                     *counts.entry(topic.name()).or_insert(0) += 1;
-                    dirty = true;
+                    deadline.get_or_insert_with(|| Instant::now() + flush_every);
                 }
                 Ok(Cmd::Finish) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {}
             }
-            if dirty && last_flush.elapsed() >= flush_every {
+            if deadline.is_some_and(|d| Instant::now() >= d) {
                 w.flush().map_err(err)?;
-                last_flush = Instant::now();
-                dirty = false;
+                sync(&sync_handle)?;
+                deadline = None;
             }
         }
         w.finish().map_err(err)?;
+        drop(w);
+        sync(&sync_handle)?;
         Ok(counts)
     })?;
     Ok((LogSender(Some(tx.clone())), LogHandle { tx: Some(tx), thread: Some(thread) }))

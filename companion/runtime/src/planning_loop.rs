@@ -22,6 +22,18 @@ pub struct Planning {
     pub predictor: Box<dyn Predictor>,
     pub period_s: f64,
     pub min_period_s: f64,
+    /// See `PlanningCfg::replan_from_plan_within_m`.
+    pub replan_from_plan_within_m: f32,
+}
+
+/// The state a replan starts from: the current plan's state at `now` when the vehicle is within
+/// `within` metres of it (plans then join without a jump, and tracking error does not feed back
+/// into the plan), else the measured state (pure).
+pub fn start_state(measured: UavState, planned: Option<UavState>, within: f32) -> UavState {
+    match planned {
+        Some(p) if within > 0.0 && (p.position - measured.position).norm() <= within => p,
+        _ => measured,
+    }
 }
 
 /// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
@@ -67,7 +79,11 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         if let Some(y) = vyaw {
             yaw = y;
         }
-        let uav = UavState { position, velocity, acceleration };
+        let planned = lock(&shared.plan)
+            .as_ref()
+            .and_then(|pl| pl.sample(now))
+            .map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
+        let uav = start_state(UavState { position, velocity, acceleration }, planned, p.replan_from_plan_within_m);
         let index = PointIndex::new(&points);
         let obs = observe(&p.mission, &uav, yaw, &history, &index);
         let started = Instant::now();
@@ -85,7 +101,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
                 drop(rep);
                 seq += 1;
                 let mut pts = Vec::with_capacity(ego.len() + 1);
-                pts.push(position);
+                pts.push(uav.position);
                 pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
                 let plan = TimedPlan { seq, t0: now, dt: r.dt as f64, points: pts, latency_s: latency };
                 let bytes = encode_plan(&plan);
@@ -118,5 +134,14 @@ mod tests {
         assert!(due(Some(0.8), true, 0.8, 0.2));
         assert!(due(Some(0.25), false, 0.8, 0.2), "sooner when no valid plan");
         assert!(!due(Some(0.1), false, 0.8, 0.2));
+    }
+
+    #[test]
+    fn replans_from_the_plan_only_near_it() {
+        let at = |x: f32| UavState { position: Vec3::new(x, 0.0, 0.0), velocity: Vec3::new(x, 1.0, 0.0), acceleration: Vec3::zeros() };
+        assert_eq!(start_state(at(0.0), Some(at(0.5)), 1.0), at(0.5));
+        assert_eq!(start_state(at(0.0), Some(at(1.5)), 1.0), at(0.0), "too far: the measured state");
+        assert_eq!(start_state(at(0.0), None, 1.0), at(0.0));
+        assert_eq!(start_state(at(0.0), Some(at(0.5)), 0.0), at(0.0), "0 disables it");
     }
 }

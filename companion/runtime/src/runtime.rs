@@ -74,7 +74,16 @@ impl Companion {
         others.push(spawn("mav-rx", move || rx_loop(sh, ln))?);
 
         let period = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
-        let planning = Planning { mission: mission.clone(), planner, predictor, period_s: period, min_period_s: cfg.planning.min_period_s };
+        let mut planner = planner;
+        planner.set_clearance_margin(cfg.planning.clearance_margin_m);
+        let planning = Planning {
+            mission: mission.clone(),
+            planner,
+            predictor,
+            period_s: period,
+            min_period_s: cfg.planning.min_period_s,
+            replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
+        };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));
         others.push(spawn("planning", move || planning_loop::run(sh, planning, sink))?);

@@ -21,9 +21,10 @@ pub trait Denoiser: Send {
     fn condition(&mut self, input: &PlannerInput) -> Result<()>;
     /// Predicted clean trajectory from flow state `x` at flow time `lambda` ∈ [0, 1).
     fn predict_clean(&mut self, x: &[Vec3], lambda: f32) -> Result<Vec<Vec3>>;
-    /// Per-axis standard deviation (m) of the initial noise x0, as used in training.
-    fn noise_std(&self) -> Vec3;
-    /// Mean trajectory offset (m) the noise is centred on (the training data's mean, per waypoint).
+    /// Per-waypoint, per-axis standard deviation (m) of the initial noise x0, as used in training.
+    fn noise_std(&self, horizon: usize) -> Vec<Vec3>;
+    /// Per-waypoint centre (m) of the initial noise; may depend on the current condition (a learned
+    /// planner centres it on its normalisation: the follow prior plus the mean residual).
     fn noise_mean(&self, horizon: usize) -> Vec<Vec3> {
         vec![Vec3::zeros(); horizon]
     }

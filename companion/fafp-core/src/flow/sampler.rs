@@ -8,10 +8,11 @@
 //! - `PostHoc`: plain sampling, RSEPSS once on the final trajectory;
 //! - `SafeFlow` (flow-matching barrier functions): the flow velocity v = (x̂1 − x_λ)/(1−λ) is
 //!   corrected per waypoint by the closed-form CBF-QP min ‖v'−v‖² s.t. ∇h·v' + α h ≥ 0 with
-//!   h(x) = ‖x − o_nn‖² − d_safe², over the whole horizon, then x_{λ'} = x_λ + (λ'−λ) v';
+//!   h(x) = ‖x − o_nn‖ − d_safe (unit gradient), over the whole horizon, then x_{λ'} = x_λ + (λ'−λ) v';
 //! - `SafeFlowMatcher` (prediction–correction): one-step prediction x = f(x0, 0), then
 //!   `correction_steps` vanishing-time-scaled corrections x ← x + (1−λ_c)·(f(x, λ_c) − x) with
-//!   λ_c = c/(C+1), each correction velocity u projected per waypoint onto the finite-time robust
+//!   λ_c = 1 − 0.25·(C+1−c)/(C+1) (0.81, 0.88, 0.94 for C = 3: where the state is nearly clean),
+//!   each correction velocity u projected per waypoint onto the finite-time robust
 //!   barrier ∇h·u ≥ −α·sign(h)|h|^ρ + β (ρ = 0.5, robustness margin β).
 //!
 //! Single-constraint QPs have the closed form v' = v + max(0, −(a·v + b))/‖a‖²·a with a = ∇h.
@@ -21,6 +22,9 @@ use crate::error::Result;
 use crate::rng::Rng;
 use crate::rollout::{Planner, PlannerInput};
 use crate::Vec3;
+
+/// SafeFlowMatcher's correction window: corrections run at λ_c = 1 − w·(C+1−c)/(C+1), c = 1..C.
+pub const SFM_WINDOW: f32 = 0.25;
 
 /// Control-barrier parameters shared by the SafeFlow and SafeFlowMatcher baselines.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,10 +69,11 @@ impl Default for SamplerConfig {
 /// Deterministic initial noise x0 for one replan (noise seed × replan index).
 pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput) -> Vec<Vec3> {
     let mut rng = Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64]);
-    let std = den.noise_std();
+    let std = den.noise_std(input.horizon);
     den.noise_mean(input.horizon)
         .iter()
-        .map(|m| m + Vec3::new(std.x * rng.normal() as f32, std.y * rng.normal() as f32, std.z * rng.normal() as f32))
+        .zip(&std)
+        .map(|(m, s)| m + Vec3::new(s.x * rng.normal() as f32, s.y * rng.normal() as f32, s.z * rng.normal() as f32))
         .collect()
 }
 
@@ -87,15 +92,24 @@ fn cbf_project(v: Vec3, a: Vec3, b: f32) -> Vec3 {
     }
 }
 
+/// Distance barrier to the nearest obstacle point: h = ‖x − o‖ − d_safe and its unit gradient.
+/// (The squared form ‖x − o‖² − d_safe² has a gradient that vanishes at o, and its closed-form
+/// correction, ∝ 1/‖x − o‖, diverges for a waypoint on top of a point: seen as 50 m ADE blow-ups.)
+fn barrier(x: &Vec3, obs: &[Vec3], d_safe: f32) -> Option<(f32, Vec3)> {
+    let o = nearest(x, obs)?;
+    let d = x - o;
+    let n = d.norm();
+    // On the point itself any direction is outward; take +x so the correction stays finite.
+    let g = if n > 1e-6 { d / n } else { Vec3::x() };
+    Some((n - d_safe, g))
+}
+
 /// SafeFlow: exponential barrier condition ∇h·v + α h ≥ 0 per waypoint (nearest obstacle point).
 fn safeflow_correct(x: &[Vec3], v: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
     x.iter()
         .zip(v)
-        .map(|(xj, vj)| match nearest(xj, obs) {
-            Some(o) => {
-                let d = xj - o;
-                cbf_project(*vj, d * 2.0, c.alpha * (d.norm_squared() - c.d_safe * c.d_safe))
-            }
+        .map(|(xj, vj)| match barrier(xj, obs, c.d_safe) {
+            Some((h, g)) => cbf_project(*vj, g, c.alpha * h),
             None => *vj,
         })
         .collect()
@@ -105,15 +119,27 @@ fn safeflow_correct(x: &[Vec3], v: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<
 fn sfm_correct(x: &[Vec3], u: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
     x.iter()
         .zip(u)
-        .map(|(xj, uj)| match nearest(xj, obs) {
-            Some(o) => {
-                let d = xj - o;
-                let h = d.norm_squared() - c.d_safe * c.d_safe;
-                cbf_project(*uj, d * 2.0, c.alpha * h.signum() * h.abs().powf(c.rho) - c.beta)
-            }
+        .map(|(xj, uj)| match barrier(xj, obs, c.d_safe) {
+            Some((h, g)) => cbf_project(*uj, g, c.alpha * h.signum() * h.abs().powf(c.rho) - c.beta),
             None => *uj,
         })
         .collect()
+}
+
+impl SamplerConfig {
+    /// The same configuration with `margin` (m) added to its safety distances.
+    pub fn with_clearance_margin(mut self, margin: f32) -> Self {
+        let m = margin.max(0.0);
+        match &mut self.safety {
+            Safety::None => {}
+            Safety::Embedded(r) | Safety::PostHoc(r) => {
+                r.d_safe += m;
+                r.d_trigger += m;
+            }
+            Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c) => c.d_safe += m,
+        }
+        self
+    }
 }
 
 /// Sample one trajectory (H ego waypoints). The denoiser must already be conditioned on `input`.
@@ -127,7 +153,9 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
         x = den.predict_clean(&x, 0.0)?;
         let n = c.correction_steps;
         for k in 1..=n {
-            let lam = k as f32 / (n + 1) as f32;
+            // Corrections evaluate the field where the state is nearly clean (λ_c from 0.8 towards 1;
+            // at small λ an x-pred network reads a clean state as mostly noise and amplifies it).
+            let lam = 1.0 - SFM_WINDOW * (n + 1 - k) as f32 / (n + 1) as f32;
             let target = den.predict_clean(&x, lam)?;
             let u: Vec<Vec3> = target.iter().zip(&x).map(|(t, xi)| (t - xi) * (1.0 - lam)).collect();
             let u = sfm_correct(&x, &u, obs, &c);
@@ -183,6 +211,10 @@ impl Planner for FlowPlanner {
         self.denoiser.condition(input)?;
         sample(self.denoiser.as_mut(), input, &self.config)
     }
+
+    fn set_clearance_margin(&mut self, margin: f32) {
+        self.config = self.config.with_clearance_margin(margin);
+    }
 }
 
 #[cfg(test)]
@@ -203,8 +235,8 @@ mod tests {
         fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
             Ok((1..=x.len()).map(|i| Vec3::new(0.5 * i as f32, 0.0, 0.0)).collect())
         }
-        fn noise_std(&self) -> Vec3 {
-            Vec3::new(1.0, 1.0, 0.3)
+        fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
+            vec![Vec3::new(1.0, 1.0, 0.3); horizon]
         }
     }
 

@@ -117,28 +117,13 @@ impl Problem<'_> {
     }
 }
 
-/// The point to track at each horizon step: the target's own path, delayed by the time it takes to
-/// cover the follow distance. Behind the target, that path is known to be clear of obstacles (the
-/// target went there), and at a delay the follower neither cuts corners nor overtakes in turns.
-/// `history` ends at the current target (t = 0); `future[i]` is at t = (i+1)·dt.
-fn lagged_reference(history: &[Vec3], future: &[Vec3], dt: f32, follow: f32) -> Vec<Vec3> {
-    let n = history.len();
-    let speed = if n >= 2 { (history[n - 1] - history[n - 2]).xy().norm() / dt } else { 0.0 };
-    let lag = follow / speed.max(0.5);
-    let at = |t: f32| -> Vec3 {
-        // Sample index on the joint timeline history ++ future, linear interpolation.
-        let k = t / dt + (n as f32 - 1.0);
-        let k0 = k.floor().max(0.0) as usize;
-        let u = (k - k0 as f32).clamp(0.0, 1.0);
-        let get = |j: usize| if j < n { history[j] } else { future[(j - n).min(future.len() - 1)] };
-        get(k0) * (1.0 - u) + get(k0 + 1) * u
-    };
-    (0..future.len()).map(|i| at((i + 1) as f32 * dt - lag)).collect()
-}
-
 impl Planner for FutureMpc {
     fn name(&self) -> &str {
         "future-mpc"
+    }
+
+    fn set_clearance_margin(&mut self, margin: f32) {
+        self.d_safe = Self::default().d_safe + margin.max(0.0);
     }
 
     fn reset(&mut self) {
@@ -155,7 +140,7 @@ impl Planner for FutureMpc {
             .get(futures.best())
             .cloned()
             .unwrap_or_else(|| vec![*input.target_history.last().unwrap_or(&Vec3::zeros()); h]);
-        let reference = lagged_reference(input.target_history, &future, input.dt, self.standoff);
+        let reference = crate::follow_prior::lagged_target_path(input.target_history, &future, input.dt, self.standoff);
         let cylinders = fit_cylinders(input.obstacles, -input.frame.origin.z);
         let prob = Problem {
             v0: input.uav.velocity,

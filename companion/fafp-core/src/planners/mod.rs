@@ -3,11 +3,13 @@
 //! | name | what it is |
 //! |---|---|
 //! | `direct-chase` | naive: flies straight at the current target at top speed, no obstacle handling |
+//! | `follow-prior` | obstacle-blind: tracks the predicted target path 2 m behind under the speed / acceleration limits (the flow planners' normalisation centre; a diagnostic baseline) |
 //! | `future-mpc` | the paper's hand-designed reference: sampling-based MPC (CEM) over the predicted target future with fitted-cylinder clearance |
 //!
 //! The learned flow planners live in their own crate and register through the app.
 pub mod cylinder_fit;
 pub mod direct_chase;
+pub mod follow_prior;
 pub mod future_mpc;
 
 use crate::rollout::Planner;
@@ -17,12 +19,13 @@ use crate::rollout::Planner;
 pub const FOLLOW_DISTANCE: f32 = 2.0;
 
 /// Names of the planners this crate can build.
-pub const NAMES: [&str; 2] = ["direct-chase", "future-mpc"];
+pub const NAMES: [&str; 3] = ["direct-chase", "follow-prior", "future-mpc"];
 
 /// Build a planner of this crate by name.
 pub fn make(name: &str) -> Option<Box<dyn Planner>> {
     match name {
         "direct-chase" => Some(Box::new(direct_chase::DirectChase::default())),
+        "follow-prior" => Some(Box::new(follow_prior::FollowPrior)),
         "future-mpc" => Some(Box::new(future_mpc::FutureMpc::default())),
         _ => None,
     }

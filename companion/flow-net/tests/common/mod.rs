@@ -73,6 +73,9 @@ pub fn sample(cfg: &Config, seed: u64) -> Sample {
     let raw = RawCondition {
         uav: [[0.0; 3], [1.0, 0.0, 0.0], [0.0; 3]],
         band: [-1.5, 3.5, 0.0],
+        max_speed: 4.0,
+        max_accel: 5.0,
+        dt: 0.2,
         history: &hist,
         obstacles: &obs,
         futures: &fut,

@@ -1,8 +1,8 @@
 //! `<prefix>/lidar/points`: protobuf `foxglove.PointCloud`, `frame_id = "enu"`, points relative to
 //! `pose` (the sensor pose in the scene frame). We need `x`, `y`, `z` fields (FLOAT32 or FLOAT64, any
 //! offset inside the stride); extra fields are ignored. Points are returned in the world frame.
-//! Non-finite points (no return) are dropped and counted; a cloud whose points are all non-finite,
-//! or whose pose is, is rejected.
+//! Non-finite points (no return), and finite ones whose world coordinates overflow f32, are dropped
+//! and counted; a cloud whose points are all non-finite, or whose pose is, is rejected.
 use super::Reject;
 use fafp_core::Vec3;
 use foxglove::messages::PointCloud;
@@ -74,8 +74,11 @@ pub fn decode_cloud(bytes: &[u8], max_points: usize) -> Result<CloudObs, Reject>
     for chunk in pc.data.chunks_exact(stride) {
         let c = axes.map(|(off, ty)| read(chunk, off, ty));
         let local = Vec3::new(c[0], c[1], c[2]);
-        if local.iter().all(|x| x.is_finite()) {
-            points.push(sensor + rot * local);
+        // A finite but huge local point (e.g. 2^127) can overflow to ±inf/NaN in the rotation or the
+        // offset (found by fuzzing, docs/RELIABILITY_fuzz_signing.md): the world point is checked too.
+        let world = sensor + rot * local;
+        if local.iter().chain(world.iter()).all(|x| x.is_finite()) {
+            points.push(world);
         } else {
             dropped += 1;
         }
@@ -221,6 +224,32 @@ mod tests {
         assert_eq!((c.points.len(), c.dropped_non_finite), (1, 2));
         let b = encode_cloud(1.0, [0.0; 3], I, &[[f32::NAN, 0.0, 0.0]]);
         assert_eq!(decode_cloud(&b, 10), Err(Reject::NonFinite));
+    }
+
+    /// Fuzzing regression (scripts/fuzz point_cloud, crash-def52cbb…): a finite local point at 2^127
+    /// with a 180° yaw overflowed to a non-finite *world* point, which was accepted.
+    #[test]
+    fn finite_points_that_overflow_in_the_transform_are_dropped() {
+        const CRASH: [u8; 125] = [
+            0x0a, 0x0b, 0x08, 0xb0, 0xc0, 0xf5, 0xc9, 0x06, 0x10, 0xc0, 0xb2, 0xcd, 0x3b, 0x12, 0x03, 0x65, 0x6e, 0x75,
+            0x1a, 0x1f, 0x0a, 0x09, 0x19, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0x40, 0x12, 0x12, 0x19, 0xf0, 0x05,
+            0x4b, 0x74, 0xe8, 0xae, 0xde, 0xbf, 0x29, 0x50, 0x7d, 0x5b, 0x06, 0x28, 0x15, 0xec, 0x3f, 0x25, 0x0c, 0x00,
+            0x00, 0x00, 0x2a, 0x05, 0x0a, 0x01, 0x78, 0x18, 0x07, 0x2a, 0x0a, 0x0a, 0x01, 0x79, 0x15, 0x04, 0x00, 0x00,
+            0x00, 0x18, 0x07, 0x2a, 0x0a, 0x0a, 0x01, 0x7a, 0x15, 0x08, 0x00, 0x00, 0x00, 0x18, 0x07, 0x32, 0x24, 0x00,
+            0x00, 0x80, 0x3f, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xc0, 0x00, 0x00, 0x00, 0x00, 0x7f, 0x00, 0x00, 0x00,
+            0x40, 0x00, 0x00, 0x00, 0xbf, 0x00, 0x00, 0x40, 0x40, 0x00, 0x00, 0x80, 0xbf, 0x00, 0x00, 0x80, 0x3e,
+        ];
+        for (bytes, kept) in [
+            (CRASH.to_vec(), 2),
+            // The same in words: yaw 180° (quaternion without w), one point at x = 2^127.
+            (encode_cloud(1.0, [0.0, 0.0, 2.5], [0.0, 0.0, 0.0, -0.4794], &[[1.0, 0.0, 0.0], [2f32.powi(127), 2.0, -0.5]]), 1),
+        ] {
+            let c = decode_cloud(&bytes, 10).unwrap();
+            assert!(c.points.iter().all(|p| p.iter().all(|x| x.is_finite())), "{:?}", c.points);
+            assert_eq!((c.points.len(), c.dropped_non_finite), (kept, 1));
+        }
+        let all_huge = encode_cloud(1.0, [0.0; 3], [0.0, 0.0, 0.0, 1.0], &[[f32::MAX, 0.0, 0.0]]);
+        assert_eq!(decode_cloud(&all_huge, 10), Err(Reject::NonFinite));
     }
 
     #[test]

@@ -27,6 +27,21 @@ pub fn encode_plan(plan: &TimedPlan) -> Vec<u8> {
     PosesInFrame { timestamp: Some(Timestamp::new(sec, nsec)), frame_id: "enu".into(), poses }.encode_to_vec()
 }
 
+/// A decoded `<prefix>/plan` (for monitors): time of the first pose (Unix s) and the positions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanView {
+    pub t0: f64,
+    pub frame_id: String,
+    pub positions: Vec<[f64; 3]>,
+}
+
+pub fn decode_plan(bytes: &[u8]) -> Option<PlanView> {
+    let m = PosesInFrame::decode(bytes).ok()?;
+    let t0 = m.timestamp.map(|t| t.sec() as f64 + t.nsec() as f64 * 1e-9)?;
+    let positions = m.poses.iter().map(|p| p.position.map(|v| [v.x, v.y, v.z]).unwrap_or([f64::NAN; 3])).collect();
+    Some(PlanView { t0, frame_id: m.frame_id, positions })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,5 +57,8 @@ mod tests {
         let q = m.poses[0].orientation.unwrap();
         assert!((q.z - std::f64::consts::FRAC_PI_4.sin()).abs() < 1e-9, "faces north");
         assert_eq!(m.timestamp.unwrap().sec(), 1000);
+        let v = decode_plan(&encode_plan(&plan)).unwrap();
+        assert!((v.t0 - 1000.5).abs() < 1e-6 && v.positions.len() == 3 && v.positions[2][1] == 2.0);
+        assert!(decode_plan(b"\xff\xff").is_none());
     }
 }
