@@ -40,9 +40,9 @@ def test_harness_flies_the_rust_companion_collision_free(tmp_path):
     m = result["metrics"]
     assert m["complete"], m
     # The goal is zero hard collisions (UAV sphere, r = 0.25 m). Real-time FCITL is not deterministic:
-    # over repeated runs of this episode the sphere grazed a trunk in about one run in three (min
-    # clearance 0.10–0.22 m, 1–2 % of states; docs/BENCHMARKS.md). What must always hold: the vehicle
-    # centre never enters an obstacle and grazing stays rare.
+    # with Future-MPC the sphere grazed a trunk in about one run in three; with `ours` (the default
+    # planner since session 2) 3 of 3 runs were clean, min clearance 0.28-0.53 m (docs/BENCHMARKS.md).
+    # What must always hold: the vehicle centre never enters an obstacle and grazing stays rare.
     assert m["min_clearance_m"] > 0.0, m
     assert m["collision_fraction"] <= 0.05, m
     # It followed the target, not just hovered: safe tracking within 8 m most of the time.

@@ -289,7 +289,7 @@ pub struct LogCfg {
     pub fsync: bool,
 }
 
-fn d_planner() -> String { "future-mpc".into() }
+fn d_planner() -> String { "ours".into() }
 fn d_mav_url() -> String { "udpin:0.0.0.0:14540".into() }
 fn d_sysid() -> u8 { 1 }
 fn d_compid() -> u8 { 191 }
