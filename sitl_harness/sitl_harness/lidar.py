@@ -36,6 +36,11 @@ PROFILES = {
     "nominal": SensorProfile("nominal", 8.0, 90.0, 64, 8, (-15.0, 15.0), 0.05, 0.02, 0.05, 0.05),
     # 40 x 8 = 320 beams = 37.5 % fewer than 64 x 8.
     "degraded": SensorProfile("degraded", 6.5, 70.0, 40, 8, (-15.0, 15.0), 0.22, 0.05, 0.25, 0.20),
+    # L1 interface perturbations (the paper gives no magnitudes; ours, fixed): one interface at a time
+    # on the nominal sensor, and a combined mild profile (run it with 100 ms observation latency).
+    "l1-target-noise": SensorProfile("l1-target-noise", 8.0, 90.0, 64, 8, (-15.0, 15.0), 0.05, 0.02, 0.30, 0.30),
+    "l1-cloud": SensorProfile("l1-cloud", 8.0, 90.0, 64, 8, (-15.0, 15.0), 0.30, 0.10, 0.05, 0.05),
+    "l1-mild": SensorProfile("l1-mild", 8.0, 90.0, 64, 8, (-15.0, 15.0), 0.15, 0.05, 0.15, 0.15),
 }
 
 

@@ -27,12 +27,13 @@ PAPER = {  # Table "Statistical stability for the PX4 flight-controller-in-the-l
 }
 
 
-def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: int, extra: list[str]) -> dict:
+def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: int, extra: list[str],
+            port_base: int = 30000) -> dict:
     d = out / "runs" / f"{split.lower()}_{ep:03d}"
     res = d / "result.json"
     if res.exists():                                  # resumable: finished runs are kept
         return json.loads(res.read_text())
-    base = 30000 + 20 * slot
+    base = port_base + 20 * slot
     cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(root / MISSIONS[split]), "--episode", str(ep),
            "--companion", companion, "--out", str(d), "--mavlink-port", str(base), "--autopilot-port", str(base + 1),
            "--zenoh", f"tcp/127.0.0.1:{base + 2}", *extra]

@@ -1,5 +1,6 @@
 //! Every planner and predictor the binary can run, by name (one place to register a new one).
 use anyhow::{anyhow, Result};
+use fafp_core::flow::clearance::Geometry;
 use fafp_core::flow::rsepss::RsepssConfig;
 use fafp_core::flow::sampler::{CbfConfig, Safety, SamplerConfig};
 use fafp_core::planners;
@@ -7,17 +8,23 @@ use fafp_core::predictor::ConstantVelocityPredictor;
 use fafp_core::rollout::{Planner, Predictor};
 
 /// Flow methods that differ from `flow-adapter` only in their safety mechanism (the paper's controlled
-/// comparison: same network, predictor, noise, candidate budget and obstacle samples).
-const SAFE_FLOW: [&str; 4] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher"];
+/// comparison: same network, predictor, noise, candidate budget and obstacle samples); `*-points` measure clearance to the raw obstacle samples instead of the cylinders fitted to them
+/// (the obstacle-geometry ablation, docs/BENCHMARKS.md).
+const SAFE_FLOW: [&str; 8] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher", "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points"];
 
-fn safety_of(name: &str) -> Option<Safety> {
-    match name {
+fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
+    let (base, geometry) = match name.strip_suffix("-points") {
+        Some(b) => (b, Geometry::Points),
+        None => (name, Geometry::Cylinders),
+    };
+    let safety = match base {
         "ours" => Some(Safety::Embedded(RsepssConfig::default())),
         "flow-posthoc" => Some(Safety::PostHoc(RsepssConfig::default())),
         "safeflow" => Some(Safety::SafeFlow(CbfConfig::default())),
         "safeflowmatcher" => Some(Safety::SafeFlowMatcher(CbfConfig::default())),
         _ => None,
-    }
+    }?;
+    Some((safety, geometry))
 }
 
 pub fn planner_names() -> Vec<&'static str> {
@@ -33,10 +40,10 @@ pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
         let p = fafp_flow_net::FlowPlanner::load(name, &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("method `{name}`: {e}"))?;
         return Ok(Box::new(p));
     }
-    if let Some(safety) = safety_of(name) {
+    if let Some((safety, geometry)) = safety_of(name) {
         let p = fafp_flow_net::FlowPlanner::load("flow-adapter", &fafp_flow_net::weights_dir())
             .map_err(|e| anyhow!("method `{name}`: {e}"))?
-            .with_config(SamplerConfig { steps: 12, safety });
+            .with_config(SamplerConfig { steps: 12, safety, geometry });
         return Ok(Box::new(p));
     }
     planners::make(name).ok_or_else(|| anyhow!("unknown method `{name}` (available: {})", planner_names().join(", ")))

@@ -5,6 +5,7 @@
 //! mechanism: none, RSEPSS embedded in every step (`ours`), RSEPSS once after sampling, SafeFlow's
 //! per-step CBF correction, or SafeFlowMatcher's prediction–correction. Everything here is pure;
 //! a dummy denoiser tests the loop without a network.
+pub mod clearance;
 pub mod rsepss;
 pub mod sampler;
 

@@ -6,8 +6,8 @@
 //! 1. prefix q_1..q_K (K = `k_corr`), clearances d_j = min_i ‖q_j − o_i‖;
 //! 2. risk r_j = w_j [d_trig − d_j]_+ with w_j = 1 / (1 + (j−1)/4) (earlier points weigh more);
 //! 3. if max r_j > 0: repair set = the `top_k` riskiest points plus their temporal neighbours (j ± 1);
-//! 4. each selected point with d_j < d_safe moves along u_j = (q_j − o_nn)/(‖q_j − o_nn‖ + ε) by
-//!    η = min(d_safe − d_j, `step_cap`); a move that would bring the point closer to *any* obstacle point
+//! 4. each selected point with d_j < d_safe moves along u_j, the outward direction from its nearest
+//!    obstacle, by η = min(d_safe − d_j, `step_cap`); a move that would lower the point's clearance
 //!    is halved (up to 4 times) and otherwise skipped — so a repaired point's hinge risk
 //!    [d_safe − d]_+ never increases (the paper's monotonicity property, now unconditional);
 //! 5. steps 1–4 repeat `iterations` times; then `smooth_iterations` Laplacian passes of weight
@@ -15,6 +15,7 @@
 //!    anchoring) and q_{K+1} as the fixed next point, each point's smoothing move kept only if it does
 //!    not raise its hinge risk;
 //! 6. points beyond the prefix are returned untouched. Non-finite input is rejected, not propagated.
+use super::clearance::{Clearance, Points};
 use crate::error::{CoreError, Result};
 use crate::Vec3;
 
@@ -47,17 +48,6 @@ pub struct RsepssReport {
     pub max_risk_after: f32,
 }
 
-fn nearest(q: &Vec3, obstacles: &[Vec3]) -> (f32, usize) {
-    let mut best = (f32::INFINITY, 0usize);
-    for (i, o) in obstacles.iter().enumerate() {
-        let d = (q - o).norm_squared();
-        if d < best.0 {
-            best = (d, i);
-        }
-    }
-    (best.0.sqrt(), best.1)
-}
-
 fn weight(j: usize) -> f32 {
     1.0 / (1.0 + j as f32 / 4.0)
 }
@@ -66,19 +56,31 @@ fn finite(v: &Vec3) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// Distances d_j and directions u_j come from a [`Clearance`] model: obstacle points ([`rsepss`]) or the
+/// cylinders fitted to them ([`super::clearance::Geometry`], what the sampler uses by default).
+///
 /// Repair the executable prefix of `traj` (ego frame, waypoints p_1..p_H) against `obstacles`;
 /// `anchor` is the UAV position (ego origin). Returns the repaired trajectory and a report.
 pub fn rsepss(traj: &[Vec3], obstacles: &[Vec3], anchor: Vec3, cfg: &RsepssConfig) -> Result<(Vec<Vec3>, RsepssReport)> {
-    if !traj.iter().all(finite) || !obstacles.iter().all(finite) || !finite(&anchor) {
-        return Err(CoreError::InvalidInput("RSEPSS: non-finite trajectory, obstacle or anchor".into()));
+    if !obstacles.iter().all(finite) {
+        return Err(CoreError::InvalidInput("RSEPSS: non-finite obstacle point".into()));
+    }
+    rsepss_with(traj, &Points(obstacles), anchor, cfg)
+}
+
+/// [`rsepss`] against any obstacle geometry (distances and outward directions from `model`).
+pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &RsepssConfig) -> Result<(Vec<Vec3>, RsepssReport)> {
+    if !traj.iter().all(finite) || !finite(&anchor) {
+        return Err(CoreError::InvalidInput("RSEPSS: non-finite trajectory or anchor".into()));
     }
     let mut out = traj.to_vec();
     let mut rep = RsepssReport::default();
     let k = cfg.k_corr.min(out.len());
-    if obstacles.is_empty() || k == 0 {
+    let clearance = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    if model.nearest(&anchor).is_none() || k == 0 {
         return Ok((out, rep));
     }
-    let risk = |q: &Vec3, j: usize| weight(j) * (cfg.d_trigger - nearest(q, obstacles).0).max(0.0);
+    let risk = |q: &Vec3, j: usize| weight(j) * (cfg.d_trigger - clearance(q)).max(0.0);
     rep.max_risk_before = (0..k).map(|j| risk(&out[j], j)).fold(0.0, f32::max);
     let mut moved = vec![false; k];
     for _ in 0..cfg.iterations {
@@ -100,16 +102,14 @@ pub fn rsepss(traj: &[Vec3], obstacles: &[Vec3], anchor: Vec3, cfg: &RsepssConfi
         sel.sort_unstable();
         for j in sel {
             let q = out[j];
-            let (d, nn) = nearest(&q, obstacles);
+            let Some((d, u)) = model.nearest(&q) else { continue };
             if d >= cfg.d_safe {
                 continue;
             }
-            let away = q - obstacles[nn];
-            let u = away / (away.norm() + 1e-6);
             let mut eta = (cfg.d_safe - d).min(cfg.step_cap);
             for _ in 0..5 {
                 let cand = q + u * eta;
-                if nearest(&cand, obstacles).0 >= d {
+                if clearance(&cand) >= d {
                     out[j] = cand;
                     moved[j] = true;
                     break;
@@ -124,7 +124,7 @@ pub fn rsepss(traj: &[Vec3], obstacles: &[Vec3], anchor: Vec3, cfg: &RsepssConfi
             let before = if j == 0 { anchor } else { prev[j - 1] };
             let after = if j + 1 < prev.len() { prev[j + 1] } else { prev[j] };
             let cand = prev[j] + (before + after - prev[j] * 2.0) * cfg.smooth_weight;
-            let hinge = |q: &Vec3| (cfg.d_safe - nearest(q, obstacles).0).max(0.0);
+            let hinge = |q: &Vec3| (cfg.d_safe - clearance(q)).max(0.0);
             if hinge(&cand) <= hinge(&prev[j]) {
                 out[j] = cand;
             }
@@ -190,9 +190,37 @@ mod tests {
             let obs: Vec<Vec3> = (0..40).map(|_| Vec3::new(rng.uniform_f32(-1.0, 6.0), rng.uniform_f32(-2.0, 2.0), rng.uniform_f32(-1.0, 1.0))).collect();
             let (r, _) = rsepss(&t, &obs, Vec3::zeros(), &cfg).unwrap();
             for j in 0..cfg.k_corr {
-                let h = |q: &Vec3| (cfg.d_safe - nearest(q, &obs).0).max(0.0);
+                let h = |q: &Vec3| (cfg.d_safe - Points(&obs).nearest(q).unwrap().0).max(0.0);
                 assert!(h(&r[j]) <= h(&t[j]) + 1e-5, "point {j}: {} > {}", h(&r[j]), h(&t[j]));
                 assert!((r[j] - t[j]).norm() <= cfg.step_cap * cfg.iterations as f32 + 0.1);
+            }
+            assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
+        }
+    }
+
+    /// The same properties against fitted cylinders (signed distance, negative inside).
+    #[test]
+    fn monotone_hinge_risk_against_cylinders() {
+        use super::super::clearance::{build, Geometry};
+        let cfg = RsepssConfig::default();
+        let mut rng = Rng::new(11);
+        for _ in 0..200 {
+            let t: Vec<Vec3> = (1..=64).map(|i| Vec3::new(0.4 * i as f32 + 0.1 * rng.normal() as f32, 0.3 * rng.normal() as f32, 0.1 * rng.normal() as f32)).collect();
+            let mut obs = vec![];
+            for _ in 0..4 {
+                let (cx, cy, r) = (rng.uniform_f32(0.0, 4.0), rng.uniform_f32(-1.5, 1.5), rng.uniform_f32(0.2, 0.5));
+                for a in 0..8 {
+                    for z in [-1.0f32, 0.0, 1.0] {
+                        let th = a as f32 * std::f32::consts::FRAC_PI_4;
+                        obs.push(Vec3::new(cx + r * th.cos(), cy + r * th.sin(), z));
+                    }
+                }
+            }
+            let model = build(&obs, -2.5, Geometry::Cylinders);
+            let (r, _) = rsepss_with(&t, model.as_ref(), Vec3::zeros(), &cfg).unwrap();
+            let h = |q: &Vec3| (cfg.d_safe - model.nearest(q).unwrap().0).max(0.0);
+            for j in 0..cfg.k_corr {
+                assert!(h(&r[j]) <= h(&t[j]) + 1e-5, "point {j}: {} > {}", h(&r[j]), h(&t[j]));
             }
             assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
         }

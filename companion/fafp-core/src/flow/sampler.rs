@@ -16,7 +16,11 @@
 //!   barrier ∇h·u ≥ −α·sign(h)|h|^ρ + β (ρ = 0.5, robustness margin β).
 //!
 //! Single-constraint QPs have the closed form v' = v + max(0, −(a·v + b))/‖a‖²·a with a = ∇h.
-use super::rsepss::{rsepss, RsepssConfig};
+//!
+//! Every safety mechanism measures clearance against the same [`Geometry`], built once per replan
+//! from the shared obstacle samples (default: the cylinders fitted to them, see `clearance.rs`).
+use super::clearance::{build, Clearance, Geometry};
+use super::rsepss::{rsepss_with, RsepssConfig};
 use super::Denoiser;
 use crate::error::Result;
 use crate::rng::Rng;
@@ -58,11 +62,13 @@ pub enum Safety {
 pub struct SamplerConfig {
     pub steps: usize,
     pub safety: Safety,
+    /// Obstacle geometry of the safety mechanism.
+    pub geometry: Geometry,
 }
 
 impl Default for SamplerConfig {
     fn default() -> Self {
-        SamplerConfig { steps: 12, safety: Safety::None }
+        SamplerConfig { steps: 12, safety: Safety::None, geometry: Geometry::default() }
     }
 }
 
@@ -77,10 +83,6 @@ pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput) -> Vec<Vec3> {
         .collect()
 }
 
-fn nearest<'a>(q: &Vec3, obs: &'a [Vec3]) -> Option<&'a Vec3> {
-    obs.iter().min_by(|a, b| (q - *a).norm_squared().total_cmp(&(q - *b).norm_squared()))
-}
-
 /// Closed-form single-constraint CBF projection of `v` at waypoint `x`: a·v' + b ≥ 0.
 fn cbf_project(v: Vec3, a: Vec3, b: f32) -> Vec3 {
     let slack = a.dot(&v) + b;
@@ -92,23 +94,19 @@ fn cbf_project(v: Vec3, a: Vec3, b: f32) -> Vec3 {
     }
 }
 
-/// Distance barrier to the nearest obstacle point: h = ‖x − o‖ − d_safe and its unit gradient.
-/// (The squared form ‖x − o‖² − d_safe² has a gradient that vanishes at o, and its closed-form
-/// correction, ∝ 1/‖x − o‖, diverges for a waypoint on top of a point: seen as 50 m ADE blow-ups.)
-fn barrier(x: &Vec3, obs: &[Vec3], d_safe: f32) -> Option<(f32, Vec3)> {
-    let o = nearest(x, obs)?;
-    let d = x - o;
-    let n = d.norm();
-    // On the point itself any direction is outward; take +x so the correction stays finite.
-    let g = if n > 1e-6 { d / n } else { Vec3::x() };
-    Some((n - d_safe, g))
+/// Distance barrier to the nearest obstacle: h = d − d_safe with unit gradient ∇h (the outward
+/// direction). (The squared form ‖x − o‖² − d_safe² has a gradient that vanishes at o, and its
+/// closed-form correction, ∝ 1/‖x − o‖, diverges for a waypoint on top of a point: seen as 50 m ADE
+/// blow-ups.)
+fn barrier(x: &Vec3, model: &dyn Clearance, d_safe: f32) -> Option<(f32, Vec3)> {
+    model.nearest(x).map(|(d, g)| (d - d_safe, g))
 }
 
-/// SafeFlow: exponential barrier condition ∇h·v + α h ≥ 0 per waypoint (nearest obstacle point).
-fn safeflow_correct(x: &[Vec3], v: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
+/// SafeFlow: exponential barrier condition ∇h·v + α h ≥ 0 per waypoint (nearest obstacle).
+fn safeflow_correct(x: &[Vec3], v: &[Vec3], model: &dyn Clearance, c: &CbfConfig) -> Vec<Vec3> {
     x.iter()
         .zip(v)
-        .map(|(xj, vj)| match barrier(xj, obs, c.d_safe) {
+        .map(|(xj, vj)| match barrier(xj, model, c.d_safe) {
             Some((h, g)) => cbf_project(*vj, g, c.alpha * h),
             None => *vj,
         })
@@ -116,10 +114,10 @@ fn safeflow_correct(x: &[Vec3], v: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<
 }
 
 /// SafeFlowMatcher: finite-time robust barrier ∇h·u ≥ −α sign(h)|h|^ρ + β.
-fn sfm_correct(x: &[Vec3], u: &[Vec3], obs: &[Vec3], c: &CbfConfig) -> Vec<Vec3> {
+fn sfm_correct(x: &[Vec3], u: &[Vec3], model: &dyn Clearance, c: &CbfConfig) -> Vec<Vec3> {
     x.iter()
         .zip(u)
-        .map(|(xj, uj)| match barrier(xj, obs, c.d_safe) {
+        .map(|(xj, uj)| match barrier(xj, model, c.d_safe) {
             Some((h, g)) => cbf_project(*uj, g, c.alpha * h.signum() * h.abs().powf(c.rho) - c.beta),
             None => *uj,
         })
@@ -147,6 +145,11 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
     let steps = cfg.steps.max(1);
     let mut x = initial_noise(den, input);
     let obs = input.obstacles;
+    if !obs.iter().all(|o| o.iter().all(|v| v.is_finite())) {
+        return Err(crate::error::CoreError::InvalidInput("sampler: non-finite obstacle point".into()));
+    }
+    let model = build(obs, -input.frame.origin.z, cfg.geometry);
+    let obs = model.as_ref();
     let anchor = input.uav.position;
     if let Safety::SafeFlowMatcher(c) = cfg.safety {
         // Prediction from noise, then vanishing-time-scaled corrections under the robust barrier.
@@ -179,7 +182,7 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
             }
             _ => {
                 let x1 = match cfg.safety {
-                    Safety::Embedded(r) => rsepss(&x1, obs, anchor, &r)?.0,
+                    Safety::Embedded(r) => rsepss_with(&x1, obs, anchor, &r)?.0,
                     _ => x1,
                 };
                 let f = (lam_next - lam) / (1.0 - lam);
@@ -190,7 +193,7 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
         }
     }
     if let Safety::PostHoc(r) = cfg.safety {
-        x = rsepss(&x, obs, anchor, &r)?.0;
+        x = rsepss_with(&x, obs, anchor, &r)?.0;
     }
     Ok(x)
 }
@@ -275,7 +278,7 @@ mod tests {
     fn embedded_rsepss_clears_the_prefix_that_plain_sampling_hits() {
         let obs = [Vec3::new(1.5, 0.2, 0.0)];
         let plain = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
-        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()) }).unwrap());
+        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points }).unwrap());
         assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
         assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
     }
@@ -299,7 +302,7 @@ mod tests {
     fn baselines_run_and_stay_finite() {
         let obs = [Vec3::new(1.5, 0.2, 0.0), Vec3::new(3.0, -0.3, 0.0)];
         for safety in [Safety::SafeFlow(CbfConfig::default()), Safety::SafeFlowMatcher(CbfConfig::default()), Safety::PostHoc(RsepssConfig::default())] {
-            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety }).unwrap());
+            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points }).unwrap());
             assert_eq!(t.len(), 64);
             assert!(t.iter().all(|p| p.iter().all(|x| x.is_finite())));
         }
