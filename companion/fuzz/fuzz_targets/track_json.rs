@@ -1,12 +1,8 @@
 //! `<prefix>/target/track` JSON from Zenoh → `codec::track::decode_track`. Invariant: an accepted
 //! observation is finite (what the planner relies on).
+//! The decode + invariant checks live in `fafp_fuzz_checks::track_json` (companion/fuzz-checks), shared with
+//! the CI corpus replay / seeded mutation smoke test.
 #![no_main]
-use fafp_runtime::codec::track::decode_track;
 use libfuzzer_sys::fuzz_target;
 
-fuzz_target!(|data: &[u8]| {
-    if let Ok(t) = decode_track(data) {
-        assert!(t.stamp.is_finite(), "accepted non-finite stamp");
-        assert!(t.position.iter().chain(t.velocity.iter()).all(|x| x.is_finite()), "accepted non-finite vector");
-    }
-});
+fuzz_target!(|data: &[u8]| fafp_fuzz_checks::track_json(data));
