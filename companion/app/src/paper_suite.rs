@@ -9,10 +9,11 @@ use crate::plot::plot_mission;
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 
-/// Methods of the main comparison: the four of the paper, the ablation variants, and two
-/// references (the obstacle-blind follow prior and the naive direct chase).
-pub const MAIN_METHODS: [&str; 10] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "follow-prior", "direct-chase",
+/// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
+/// obstacle-geometry ablation `ours-points`), and two references (the obstacle-blind follow prior
+/// and the naive direct chase).
+pub const MAIN_METHODS: [&str; 11] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-points", "follow-prior", "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];
 const REPORT: &str = include_str!("../../../scripts/paper_report.py");
