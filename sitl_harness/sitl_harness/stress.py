@@ -44,6 +44,7 @@ PAPER = {  # read off the paper's Fig. "sim_stress_bars" text: forest-medium STT
 
 
 def summarise(rs: list[dict]) -> dict:
+    rs = sorted(rs, key=lambda r: r.get("episode", -1))    # reproducible bootstrap (see sweep.aggregate)
     ok = [r for r in rs if r.get("status") == "ok" and r.get("metrics")]
     row = {"runs": len(rs), "completed": len(ok)}
     for key in ("stt@8", "cr", "reference_rmse_m", "str@8"):

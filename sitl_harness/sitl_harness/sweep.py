@@ -31,8 +31,10 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
             port_base: int = 30000) -> dict:
     d = out / "runs" / f"{split.lower()}_{ep:03d}"
     res = d / "result.json"
-    if res.exists():                                  # resumable: finished runs are kept
-        return json.loads(res.read_text())
+    if res.exists():                                  # resumable: finished runs are kept, harness errors retried
+        prev = json.loads(res.read_text())
+        if prev.get("status") != "error":
+            return prev
     base = port_base + 20 * slot
     cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(root / MISSIONS[split]), "--episode", str(ep),
            "--companion", companion, "--out", str(d), "--mavlink-port", str(base), "--autopilot-port", str(base + 1),
@@ -56,6 +58,8 @@ def aggregate(results: dict[str, list[dict]]) -> dict:
     table = {}
     groups = {**results, "All": results.get("ID", []) + results.get("OOD", [])}
     for g, rs in groups.items():
+        # Episode order, not completion order: the bootstrap resamples by index, so the CI is reproducible.
+        rs = sorted(rs, key=lambda r: (r.get("mission", ""), r.get("episode", -1)))
         ok = [r for r in rs if r.get("status") == "ok" and r.get("metrics")]
         row = {"runs": len(rs), "completed": len(ok)}
         for key, _ in METRICS:
@@ -90,8 +94,10 @@ def chart(table: dict, path: Path) -> None:
             continue
         ax.bar(np.arange(len(keys)) + (i - 0.5) * w, [table[g][k]["mean"] for k in keys], w,
                yerr=[table[g][k]["se"] for k in keys], capsize=3, label=f"{g} (n={table[g]['completed']})")
+        ax.plot(np.arange(len(keys)) + (i - 0.5) * w, [PAPER[g][k] for k in keys], "k_", markersize=22, mew=2,
+                label="paper (PX4/Isaac Sim means)" if i == 0 else None)
     ax.set_xticks(np.arange(len(keys)), [t for _, t in METRICS])
-    ax.set_title("FCITL validation: ID forest-medium vs OOD combined-shift walls (mean ± SE)")
+    ax.set_title("FCITL validation: ID forest-medium vs OOD combined-shift walls (mean ± SE; bars ours, ticks paper)")
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
