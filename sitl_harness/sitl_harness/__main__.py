@@ -19,12 +19,26 @@ def _run(a) -> int:
                     mavlink_port=a.mavlink_port, autopilot_port=a.autopilot_port, zenoh_endpoint=a.zenoh,
                     prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
+                    lidar_latency_s=a.lidar_latency,
                     ready_timeout_s=a.ready_timeout, seed=a.seed, mavlink_signing_key=a.mavlink_signing_key)
     result = Runner(cfg).run()
     m = result.get("metrics") or {}
     summary = {k: m.get(k) for k in ("reference_rmse_m", "target_rmse_m", "cr", "stt@8", "str@8")} if m else {}
     print(json.dumps({"status": result["status"], "message": result["message"], **summary}))
     return 0 if result["status"] == "ok" else 1
+
+
+def _faults(a) -> int:
+    from .faults import SCENARIOS, sweep
+
+    scenarios = list(SCENARIOS) if a.scenario == "all" else [a.scenario]
+    command = "python -m sitl_harness " + " ".join(a.argv)
+    summary = sweep(scenarios, a.reps, Path(a.out), companion=a.companion, mission=a.mission,
+                    first_episode=a.first_episode, ports=(a.mavlink_port, a.autopilot_port, a.zenoh_port),
+                    command=command)
+    for sc, s in summary.items():
+        print(f"{sc}: {s['passes']} / {s['runs']} passed")
+    return 0 if all(s["passes"] == s["runs"] for s in summary.values()) else 1
 
 
 def _autopilot(a) -> int:
@@ -72,16 +86,28 @@ def main(argv=None) -> int:
     r.add_argument("--autopilot-port", type=int, default=14580, help="UDP port the internal autopilot binds")
     r.add_argument("--zenoh", default="tcp/127.0.0.1:7447", help="Zenoh endpoint the harness listens on")
     r.add_argument("--prefix", default="fafp/uav0")
-    r.add_argument("--profile", default="nominal", help="sensor profile: nominal or degraded")
+    r.add_argument("--profile", default="nominal", help="sensor profile: nominal, degraded (L2), l1-target-noise, l1-cloud, l1-mild")
     r.add_argument("--target-rate", type=float, default=10.0)
     r.add_argument("--lidar-rate", type=float, default=10.0)
     r.add_argument("--target-latency", type=float, default=0.0, help="s, delay before each target sample is sent")
+    r.add_argument("--lidar-latency", type=float, default=0.0, help="s, delay before each lidar scan is sent")
     r.add_argument("--ready-timeout", type=float, default=60.0)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
                    help="internal autopilot requires MAVLink 2 signing with this key (64 hex characters); "
                         "configure the companion with [mavlink] signing_key_file (e.g. --companion-arg --config ...)")
     r.set_defaults(fn=_run)
+    fa = sub.add_parser("faults", help="fault injection in flight (docs/RELIABILITY.md): DIR/faults.json, faults.md")
+    fa.add_argument("--scenario", choices=["kill", "link-drop", "zenoh-restart", "flood", "all"], default="all")
+    fa.add_argument("--reps", type=int, default=20, help="runs per scenario, episodes first-episode.. (resumable)")
+    fa.add_argument("--first-episode", type=int, default=0)
+    fa.add_argument("--out", required=True)
+    fa.add_argument("--companion", default="target/release/companion")
+    fa.add_argument("--mission", type=Path, default=Path("mission_configs/fcitl_id_forest_medium.toml"))
+    fa.add_argument("--mavlink-port", type=int, default=34540)
+    fa.add_argument("--autopilot-port", type=int, default=34640)
+    fa.add_argument("--zenoh-port", type=int, default=34740)
+    fa.set_defaults(fn=_faults)
     ap = sub.add_parser("autopilot", help="run the PX4-compatible emulator alone")
     ap.add_argument("--bind", type=int, default=14580)
     ap.add_argument("--remote", type=int, default=14540)
@@ -92,6 +118,7 @@ def main(argv=None) -> int:
                     help="require MAVLink 2 signing with this key (file of 64 hex characters), as PX4 MAV_SIGN_CFG")
     ap.set_defaults(fn=_autopilot)
     a = p.parse_args(argv)
+    a.argv = list(sys.argv[1:] if argv is None else argv)
     return a.fn(a)
 
 

@@ -130,6 +130,15 @@ class Autopilot:
             self._truth.clear()
         return out
 
+    def set_link_blackout(self, on: bool) -> None:
+        """Fault injection: drop every MAVLink datagram, both ways, on every link while `on`
+        (the vehicle keeps flying; the commander sees no setpoints, as with a cut radio/UART)."""
+        for link in self.links:
+            link.blackout = bool(on)
+
+    def blackout_counts(self) -> dict:
+        return {k: sum(link.blackout_dropped[k] for link in self.links) for k in ("in", "out")}
+
     def signing_counts(self) -> dict:
         """Messages ignored by the signing policy, summed over links: {"unsigned": {name: n},
         "bad_signature": {name: n}} (empty dicts when signing is off or nothing was ignored)."""

@@ -68,6 +68,9 @@ class UdpLink:
         self.mav.robust_parsing = True
         self.sent = 0
         self.send_errors = 0
+        # Fault injection (sitl_harness.faults): while set, every datagram in and out is dropped.
+        self.blackout = False
+        self.blackout_dropped = {"in": 0, "out": 0}
         self.ignored_unsigned: Counter = Counter()
         self.ignored_bad_signature: Counter = Counter()
         self._badsig_seen = 0
@@ -104,6 +107,9 @@ class UdpLink:
         return self.sock.getsockname()[1]
 
     def send(self, msg) -> None:
+        if self.blackout:
+            self.blackout_dropped["out"] += 1
+            return
         if self.signing:
             # Never behind the wall clock: a receiver refuses a new stream over a minute old.
             self.mav.signing.timestamp = max(self.mav.signing.timestamp, signing_timestamp())
@@ -124,6 +130,9 @@ class UdpLink:
                 return out
             except OSError:
                 return out          # e.g. ECONNREFUSED reported for an earlier send
+            if self.blackout:
+                self.blackout_dropped["in"] += 1
+                continue
             if not self.signing:
                 self.remote = addr
             try:

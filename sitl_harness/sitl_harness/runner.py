@@ -60,6 +60,7 @@ class RunConfig:
     target_rate_hz: float = 10.0
     lidar_rate_hz: float = 10.0
     target_latency_s: float = 0.0
+    lidar_latency_s: float = 0.0
     ready_timeout_s: float = 60.0
     ready_alt_tol_m: float = 0.35
     seed: int = 0
@@ -70,6 +71,9 @@ class RunConfig:
 
 def _port_free(port: int, kind=socket.SOCK_DGRAM) -> bool:
     s = socket.socket(socket.AF_INET, kind)
+    if kind == socket.SOCK_STREAM:
+        # As Zenoh's listener does: connections of the previous run in TIME_WAIT do not hold the port.
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         s.bind(("127.0.0.1", port))
         return True
@@ -87,8 +91,12 @@ def _fmt(template: str, values: dict) -> list[str]:
 
 
 class Runner:
-    def __init__(self, cfg: RunConfig):
+    def __init__(self, cfg: RunConfig, faults=None):
+        """`faults`: optional fault schedule (sitl_harness.faults) ticked during the episode; it may
+        replace `self.proc` (companion restart) and `self.session` (Zenoh restart)."""
         self.cfg = cfg
+        self.faults = faults
+        self.proc = self.session = self.sensors = self.companion_log = None
         self.out = Path(cfg.out)
         self.events: list[dict] = []
         self.truth, self.setpoints = [], []
@@ -146,14 +154,16 @@ class Runner:
             self._preflight()
             vehicle = self._start_vehicle(scene)
             from .zenoh_io import EpisodeClock, SensorPublisher, open_session
-            session = open_session(listen=[cfg.zenoh_endpoint])
+            session = self.session = open_session(listen=[cfg.zenoh_endpoint])
             self.clock = EpisodeClock()
             sensors = SensorPublisher(session, cfg.prefix, scene, lambda: self._pose(vehicle), self.clock,
                                       PROFILES[cfg.profile], target_rate_hz=cfg.target_rate_hz,
                                       lidar_rate_hz=cfg.lidar_rate_hz, target_latency_s=cfg.target_latency_s,
+                                      lidar_latency_s=cfg.lidar_latency_s,
                                       seed=cfg.seed).start()
-            log = open(self.out / "companion.log", "wb")
-            proc = self._start_companion(log)
+            self.sensors = sensors
+            log = self.companion_log = open(self.out / "companion.log", "wb")
+            proc = self.proc = self._start_companion(log)
             status, message = self._fly(vehicle, proc)
             result.update(status=status, message=message)
         except (RunError, SceneError) as e:
@@ -162,12 +172,12 @@ class Runner:
         except KeyboardInterrupt:
             result.update(status="interrupted", message="interrupted")
         finally:
-            result["companion"] = self._stop_companion(proc)
+            result["companion"] = self._stop_companion(self.proc or proc)
             if sensors is not None:
                 sensors.stop()
                 result["sensors"] = {**sensors.counts, "lidar_cpu_s": round(sensors.lidar_seconds, 3)}
-            if session is not None:
-                session.close()
+            if self.session is not None:
+                self.session.close()
             if vehicle is not None:
                 self._collect(vehicle)
                 if cfg.autopilot == "internal":
@@ -179,6 +189,8 @@ class Runner:
                 log.close()
         if self.scene is not None:
             self._finish(result)
+        if self.faults is not None:
+            result["fault"] = self.faults.report(self, result)
         (self.out).mkdir(parents=True, exist_ok=True)
         (self.out / "result.json").write_text(json.dumps(result, indent=2))
         return result
@@ -189,6 +201,8 @@ class Runner:
         busy = []
         if cfg.autopilot == "internal" and not _port_free(cfg.autopilot_port):
             busy.append(f"udp {cfg.autopilot_port} (autopilot)")
+        if not _port_free(cfg.mavlink_port):
+            busy.append(f"udp {cfg.mavlink_port} (companion MAVLink; a stray companion?)")
         host_port = cfg.zenoh_endpoint.rsplit(":", 1)
         if cfg.zenoh_endpoint.startswith("tcp/") and len(host_port) == 2 and host_port[1].isdigit():
             if not _port_free(int(host_port[1]), socket.SOCK_STREAM):
@@ -266,6 +280,12 @@ class Runner:
         end = self.wall_zero + scene.duration
         while time.time() < end:
             self._collect(vehicle)
+            if self.faults is not None:
+                self.faults.tick(self, vehicle, time.time() - self.wall_zero)
+                proc = self.proc
+                if self.faults.companion_down():
+                    time.sleep(0.02)
+                    continue
             if proc.poll() is not None:
                 died_at = time.time()
                 self.event("companion_died", code=proc.returncode)

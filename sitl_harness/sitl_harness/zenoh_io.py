@@ -71,6 +71,9 @@ class SensorPublisher:
         self.rng = np.random.default_rng(seed)
         self.counts = {"track": 0, "lidar": 0}
         self.lidar_seconds = 0.0
+        self.prefix = prefix
+        self.dropped_detached = 0          # samples due while detached (fault injection)
+        self._pub_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="sensors", daemon=True)
 
@@ -81,6 +84,19 @@ class SensorPublisher:
     def stop(self):
         self._stop.set()
         self._thread.join(timeout=5.0)
+
+    def detach(self) -> None:
+        """Fault injection: forget the publishers (call before closing their session); samples due
+        meanwhile are dropped and counted, as a restarting publisher loses them."""
+        with self._pub_lock:
+            self.pub_track = self.pub_lidar = None
+
+    def attach(self, session) -> None:
+        """Publish on `session` from now on (a reopened session after `detach`)."""
+        track = session.declare_publisher(f"{self.prefix}/target/track")
+        lidar = session.declare_publisher(f"{self.prefix}/lidar/points")
+        with self._pub_lock:
+            self.pub_track, self.pub_lidar = track, lidar
 
     def _run(self) -> None:
         queue: list = []           # (due wall time, seq, kind, payload)
@@ -118,7 +134,12 @@ class SensorPublisher:
                     seq += 1
             while queue and queue[0][0] <= time.time():
                 _, _, kind, payload = heapq.heappop(queue)
-                (self.pub_lidar if kind == "lidar" else self.pub_track).put(payload)
+                with self._pub_lock:
+                    pub = self.pub_lidar if kind == "lidar" else self.pub_track
+                    if pub is None:
+                        self.dropped_detached += 1
+                        continue
+                    pub.put(payload)
                 self.counts[kind] += 1
             wake = min(next_track, next_lidar, queue[0][0] if queue else math.inf)
             self._stop.wait(max(0.0, min(wake - time.time(), 0.05)))

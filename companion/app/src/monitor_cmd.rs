@@ -113,6 +113,7 @@ pub fn run(a: MonitorArgs) -> Result<()> {
         config_file: a.zenoh_config.as_ref().map(|p| p.to_string_lossy().into_owned()).unwrap_or_default(),
         access_control: Default::default(),
         tls: TlsCfg { root_ca_certificate: a.tls_ca.as_ref().map(|p| p.to_string_lossy().into_owned()).unwrap_or_default(), ..Default::default() },
+        ..Default::default()
     };
     if !matches!(cfg.mode.as_str(), "client" | "peer") {
         bail!("--mode must be client or peer");

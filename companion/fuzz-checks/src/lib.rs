@@ -6,7 +6,7 @@
 //! Two callers: the libFuzzer targets (`companion/fuzz`, nightly, `scripts/fuzz`) are one-liners
 //! calling these, and `tests/corpus_replay.rs` replays the committed seeds and crash artifacts plus a
 //! deterministic seeded mutation smoke run in the ordinary `cargo test --release --workspace`
-//! (docs/RELIABILITY_fuzz_signing.md, "CI: corpus replay + seeded mutation smoke").
+//! (docs/RELIABILITY.md, "CI: corpus replay + seeded mutation smoke").
 use fafp_core::mission::Mission;
 use fafp_runtime::codec::cloud::decode_cloud;
 use fafp_runtime::codec::track::decode_track;

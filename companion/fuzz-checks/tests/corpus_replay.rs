@@ -1,4 +1,4 @@
-//! CI for the fuzz targets without libFuzzer or an instrumented build (docs/RELIABILITY_fuzz_signing.md,
+//! CI for the fuzz targets without libFuzzer or an instrumented build (docs/RELIABILITY.md,
 //! "CI: corpus replay + seeded mutation smoke"). For every target of `fafp_fuzz_checks::TARGETS`:
 //! (a) every committed seed `companion/fuzz/corpus/<target>/*` and every past crash
 //!     `companion/fuzz/artifacts/<target>/crash-*` (regression inputs) is replayed;

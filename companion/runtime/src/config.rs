@@ -119,6 +119,13 @@ pub struct ZenohCfg {
     /// Certificates for `tls/` endpoints (docs/RELIABILITY.md).
     #[serde(default)]
     pub tls: TlsCfg,
+    /// Reconnect to `connect` endpoints after a lost session: first retry after this long (ms)…
+    #[serde(default = "d_reconnect_init")]
+    pub reconnect_init_ms: u64,
+    /// … then doubling up to this (ms). Zenoh's own default (1 s → 4 s) can leave the inputs away for
+    /// up to ~4 s after a router/publisher restart; 250 → 500 ms bounds it at ~0.5 s + handshake.
+    #[serde(default = "d_reconnect_max")]
+    pub reconnect_max_ms: u64,
 }
 
 /// `[zenoh.access_control]`: when enabled, sessions on a *trusted* link (interface AND protocol
@@ -187,6 +194,17 @@ pub struct OffboardCfg {
     /// true = request OFFBOARD again.
     #[serde(default)]
     pub reclaim_offboard: bool,
+    /// MAVLink link lost when nothing at all arrived from the autopilot for this long (s) while we
+    /// were flying it (PX4 streams LOCAL_POSITION_NED at ~30 Hz; the default = PX4's COM_OF_LOSS_T,
+    /// after which PX4 has left OFFBOARD for its failsafe). Phase `link_lost`: hold, keep all state.
+    #[serde(default = "d_link_loss")]
+    pub link_loss_s: f64,
+    /// When the link comes back after a loss and the vehicle is armed but no longer in OFFBOARD (the
+    /// offboard-loss failsafe took it while we could not hear it): true = re-run the handshake
+    /// (stream hold `prestream_s`, DO_SET_MODE OFFBOARD, confirmed by heartbeat) and follow again;
+    /// false = treat it like a pilot switch (`external`). Never arms or takes off again.
+    #[serde(default = "d_true")]
+    pub resume_after_link_loss: bool,
     /// On stop: hold this long (s) before landing / exiting.
     #[serde(default = "d_stop_hold")]
     pub stop_hold_s: f64,
@@ -305,6 +323,9 @@ fn d_retry() -> f64 { 1.5 }
 fn d_tries() -> u32 { 5 }
 fn d_alt_tol() -> f32 { 0.3 }
 fn d_stop_hold() -> f64 { 1.0 }
+fn d_link_loss() -> f64 { 1.0 }
+fn d_reconnect_init() -> u64 { 250 }
+fn d_reconnect_max() -> u64 { 500 }
 fn d_min_period() -> f64 { 0.2 }
 fn d_clearance_margin() -> f32 { 0.0 }
 fn d_replan_from_plan() -> f32 { 0.0 }
@@ -402,6 +423,10 @@ impl CompanionConfig {
         }
         nonneg("offboard.prestream_s", self.offboard.prestream_s)?;
         pos("offboard.retry_s", self.offboard.retry_s)?;
+        pos("offboard.link_loss_s", self.offboard.link_loss_s)?;
+        if self.zenoh.reconnect_init_ms == 0 || self.zenoh.reconnect_max_ms < self.zenoh.reconnect_init_ms {
+            return Err(field_err("zenoh.reconnect_max_ms", "need 1 ≤ reconnect_init_ms ≤ reconnect_max_ms"));
+        }
         if self.offboard.max_tries == 0 {
             return Err(field_err("offboard.max_tries", "must be ≥ 1"));
         }

@@ -346,6 +346,7 @@ pub fn apply(v: &mut VehicleState, h: &MavHeader, msg: &MavMessage, now: f64) ->
         }
         MavMessage::ATTITUDE(a) => {
             v.on_attitude(a.yaw);
+            v.last_rx_at = Some(now);
             Some(("attitude", json!({"stamp": now, "time_boot_ms": a.time_boot_ms, "roll": a.roll, "pitch": a.pitch, "yaw": a.yaw})))
         }
         MavMessage::COMMAND_ACK(a) => {

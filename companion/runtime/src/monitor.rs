@@ -18,6 +18,7 @@ pub fn status(shared: &Shared, heartbeat_timeout: f64) -> Value {
         "phase": r.phase,
         "autopilot_connected": v.heartbeat_fresh(now, heartbeat_timeout),
         "heartbeat_age_s": v.heartbeat_at.map(|t| now - t),
+        "mavlink_rx_age_s": v.last_rx_at.map(|t| now - t),
         "armed": v.armed(),
         "offboard": v.offboard(),
         "mode": px4_mode_name(v.custom_mode),
@@ -53,6 +54,8 @@ pub fn status(shared: &Shared, heartbeat_timeout: f64) -> Value {
             "commands": r.commands,
             "mavlink_rx": r.mavlink_rx,
             "mavlink_rx_errors": r.mavlink_rx_errors,
+            "link_losses": r.link_losses,
+            "link_resumes": r.link_resumes,
         },
         "last_planner_error": r.last_planner_error,
     })

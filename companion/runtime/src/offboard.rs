@@ -7,6 +7,9 @@
 //! wait_autopilot ─hb+position─▶ prestream (hold ≥ prestream_s) ─▶ arming ─armed (hb)─▶ request_offboard
 //!   ─OFFBOARD (hb)─▶ takeoff (climb over the hold point) ─altitude─▶ follow
 //! takeoff/follow ─mode left OFFBOARD or disarmed─▶ external (report, hold current position; re-request only if reclaim_offboard)
+//! takeoff/follow ─nothing heard for link_loss_s─▶ link_lost (hold last position, keep state)
+//!   ─heartbeat newer than the loss─▶ still OFFBOARD: takeoff/follow | armed, failsafe mode: request_offboard
+//!   (after prestream_s of hold; never arm) ─OFFBOARD (hb)─▶ follow | disarmed or resume off: external
 //! any ─stop─▶ stopping (hold stop_hold_s) ─▶ [landing (NAV_LAND until AUTO.LAND/disarmed)] ─▶ done
 //! ```
 use crate::config::OffboardCfg;
@@ -30,6 +33,8 @@ pub enum Phase {
     Follow,
     /// Pilot or failsafe took the vehicle out of OFFBOARD (or disarmed it).
     External,
+    /// Nothing heard from the autopilot for `link_loss_s` while flying; `since` = when it was last heard.
+    LinkLost { since: f64 },
     Failed { what: &'static str },
     Stopping { since: f64 },
     Landing { tries: u32, next_try: f64 },
@@ -47,6 +52,7 @@ impl Phase {
             Phase::Takeoff => "takeoff",
             Phase::Follow => "follow",
             Phase::External => "external",
+            Phase::LinkLost { .. } => "link_lost",
             Phase::Failed { .. } => "failed",
             Phase::Stopping { .. } => "stopping",
             Phase::Landing { .. } => "landing",
@@ -86,11 +92,26 @@ pub struct Offboard {
     hold: Vec3,
     /// Phase changes since the last [`Offboard::take_transitions`]: (time, from, to).
     transitions: Vec<(f64, &'static str, &'static str)>,
+    /// In the re-handshake after a link loss (never arm; a new loss is a loss again).
+    resuming: bool,
+    /// Link losses seen while flying, and how many ended back in OFFBOARD under our control.
+    pub link_losses: u64,
+    pub link_resumes: u64,
 }
 
 impl Offboard {
     pub fn new(cfg: OffboardCfg, heartbeat_timeout: f64, altitude: f32) -> Self {
-        Offboard { cfg, heartbeat_timeout, altitude, phase: Phase::WaitAutopilot, hold: Vec3::zeros(), transitions: vec![] }
+        Offboard {
+            cfg,
+            heartbeat_timeout,
+            altitude,
+            phase: Phase::WaitAutopilot,
+            hold: Vec3::zeros(),
+            transitions: vec![],
+            resuming: false,
+            link_losses: 0,
+            link_resumes: 0,
+        }
     }
 
     pub fn phase(&self) -> Phase {
@@ -115,6 +136,9 @@ impl Offboard {
     /// Enter the flight phases once OFFBOARD and armed are confirmed.
     fn enter_flight(&mut self, now: f64, pos: Vec3) {
         self.hold = pos;
+        if std::mem::take(&mut self.resuming) {
+            self.link_resumes += 1;
+        }
         if self.cfg.takeoff && pos.z < self.altitude - self.cfg.altitude_tolerance {
             self.go(now, Phase::Takeoff);
         } else {
@@ -149,6 +173,15 @@ impl Offboard {
         let Some(pos) = position else {
             return cmds;
         };
+        let flying_phase = matches!(self.phase, Phase::Takeoff | Phase::Follow) || (self.resuming && matches!(self.phase, Phase::RequestOffboard { .. }));
+        if flying_phase && !v.link_fresh(now, self.cfg.link_loss_s) {
+            // `pos` is the last position heard: hold it (setpoints keep flowing in case only the downlink is gone).
+            self.hold = pos;
+            self.link_losses += 1;
+            self.resuming = false;
+            self.go(now, Phase::LinkLost { since: v.last_rx_at.unwrap_or(now) });
+            return cmds;
+        }
         let retry = self.cfg.retry_s;
         match self.phase {
             Phase::WaitAutopilot => {
@@ -181,6 +214,11 @@ impl Offboard {
             Phase::RequestOffboard { tries, mut next_try, sent_at } => {
                 if Self::flying(v) {
                     self.enter_flight(now, pos);
+                } else if self.resuming && !v.armed() {
+                    // Disarmed while we could not hear it (landed by the failsafe): never re-arm on our own.
+                    self.resuming = false;
+                    self.hold = pos;
+                    self.go(now, Phase::External);
                 } else if self.cfg.arm && !v.armed() && tries > 0 {
                     // PX4 disarms a vehicle that does not take off: arm again first.
                     self.go(now, Phase::Arming { tries: 0, next_try: now });
@@ -228,6 +266,22 @@ impl Offboard {
                     self.enter_flight(now, pos);
                 } else if self.cfg.reclaim_offboard && hb && v.armed() {
                     self.go(now, Phase::RequestOffboard { tries: 0, next_try: now, sent_at: now });
+                }
+            }
+            Phase::LinkLost { since } => {
+                // Back once a heartbeat newer than the loss says which mode the vehicle is in now.
+                if v.heartbeat_at.is_some_and(|t| t > since) {
+                    self.hold = pos;
+                    if Self::flying(v) {
+                        self.link_resumes += 1;
+                        self.enter_flight(now, pos);
+                    } else if v.armed() && self.cfg.resume_after_link_loss && self.cfg.request_offboard {
+                        // PX4's offboard-loss failsafe took it: stream hold here first, then ask again.
+                        self.resuming = true;
+                        self.go(now, Phase::RequestOffboard { tries: 0, next_try: now + self.cfg.prestream_s, sent_at: now });
+                    } else {
+                        self.go(now, Phase::External);
+                    }
                 }
             }
             Phase::Stopping { since } => {
@@ -319,6 +373,7 @@ mod tests {
         v.on_heartbeat(1, 1, OFFB, 0x80, 3.5);
         m.step(3.5, &v, Some(GROUND), false);
         assert_eq!(m.desired(), Desired::Takeoff(Vec3::new(0.0, 0.0, 2.5)));
+        v.on_local_position(Vec3::zeros(), Vec3::zeros(), 4.95);
         m.step(5.0, &v, Some(Vec3::new(0.0, 0.0, 2.4)), false);
         assert_eq!(m.desired(), Desired::Follow);
         let names: Vec<_> = m.take_transitions().iter().map(|t| t.2).collect();
@@ -371,6 +426,105 @@ mod tests {
         let mut m = Offboard::new(cfg(), 3.0, 2.5);
         m.step(0.0, &VehicleState::default(), None, true);
         assert_eq!(m.phase(), Phase::Done);
+    }
+
+    /// A vehicle state that has heard heartbeat + position at `t`.
+    fn heard(mode: u32, armed: bool, t: f64) -> VehicleState {
+        let mut v = veh(mode, armed, t);
+        v.on_local_position(Vec3::zeros(), Vec3::zeros(), t);
+        v
+    }
+
+    /// Run the machine at 20 Hz over [t0, t1) with `f(t)` giving the vehicle; returns the commands.
+    fn run(m: &mut Offboard, t0: f64, t1: f64, p: Vec3, f: impl Fn(f64) -> VehicleState) -> Vec<(f64, Command)> {
+        let mut out = vec![];
+        let mut t = t0;
+        while t < t1 {
+            out.extend(m.step(t, &f(t), Some(p), false).into_iter().map(|c| (t, c)));
+            t += 0.05;
+        }
+        out
+    }
+
+    #[test]
+    fn started_on_an_airborne_vehicle_takes_it_over_without_arming_or_climbing() {
+        // The companion restarted while PX4's offboard-loss failsafe holds the vehicle in POSCTL at altitude.
+        let mut m = Offboard::new(cfg(), 3.0, 2.5);
+        let air = Vec3::new(3.0, -1.0, 2.45);
+        let cmds = run(&mut m, 0.0, 1.5, air, |t| heard(POSCTL, true, t));
+        assert_eq!(cmds.iter().map(|c| c.1).collect::<Vec<_>>(), vec![Command::SetOffboard], "no Arm, one mode request");
+        assert!(cmds[0].0 >= 1.0, "hold streamed prestream_s first: {cmds:?}");
+        assert_eq!(m.desired(), Desired::Hold(air), "holds where it is, not on the ground");
+        run(&mut m, 1.5, 2.0, air, |t| heard(OFFB, true, t));
+        assert_eq!(m.phase(), Phase::Follow, "at altitude: straight to follow, no takeoff");
+        let names: Vec<_> = m.take_transitions().iter().map(|t| t.2).collect();
+        assert_eq!(names, ["prestream", "request_offboard", "follow"]);
+    }
+
+    #[test]
+    fn link_loss_holds_then_rehandshakes_after_the_failsafe() {
+        let mut m = Offboard::new(cfg(), 3.0, 2.5);
+        let p = Vec3::new(5.0, 5.0, 2.5);
+        run(&mut m, 0.0, 1.2, p, |t| heard(OFFB, true, t));
+        assert_eq!(m.phase(), Phase::Follow);
+        // Link gone at 2.0 (nothing heard); PX4 enters its failsafe (POSCTL) meanwhile.
+        run(&mut m, 1.2, 2.0, p, |t| heard(OFFB, true, t));
+        let silent = heard(OFFB, true, 1.95);
+        assert!(run(&mut m, 2.0, 2.9, p, |_| silent).is_empty());
+        assert_eq!(m.phase(), Phase::Follow, "not lost before link_loss_s");
+        run(&mut m, 2.9, 5.0, p, |_| silent);
+        assert_eq!(m.phase(), Phase::LinkLost { since: 1.95 });
+        assert_eq!(m.desired(), Desired::Hold(p));
+        assert_eq!(m.link_losses, 1);
+        // Link back at 5.0: positions first (the old heartbeat still says OFFBOARD: not trusted) …
+        let mut v = silent;
+        v.on_local_position(Vec3::zeros(), Vec3::zeros(), 5.0);
+        m.step(5.0, &v, Some(p), false);
+        assert_eq!(m.phase(), Phase::LinkLost { since: 1.95 }, "waits for a heartbeat newer than the loss");
+        // … then the heartbeat: POSCTL, armed → hold for prestream_s, then DO_SET_MODE, never Arm.
+        let cmds = run(&mut m, 5.3, 7.0, p, |t| heard(POSCTL, true, t));
+        assert_eq!(cmds.iter().map(|c| c.1).collect::<Vec<_>>(), vec![Command::SetOffboard]);
+        assert!(cmds[0].0 >= 6.3 - 1e-9, "{cmds:?}");
+        run(&mut m, 7.0, 7.2, p, |t| heard(OFFB, true, t));
+        assert_eq!(m.phase(), Phase::Follow);
+        assert_eq!((m.link_losses, m.link_resumes), (1, 1));
+        let names: Vec<_> = m.take_transitions().iter().map(|t| t.2).collect();
+        assert_eq!(names, ["prestream", "follow", "link_lost", "request_offboard", "follow"]);
+    }
+
+    #[test]
+    fn link_loss_outcomes_without_the_failsafe_or_when_disarmed() {
+        let p = Vec3::new(5.0, 5.0, 2.5);
+        let silent = heard(OFFB, true, 1.95);
+        let lose = |m: &mut Offboard| {
+            run(m, 0.0, 2.0, p, |t| heard(OFFB, true, t));
+            run(m, 2.0, 3.5, p, |_| silent);
+            assert_eq!(m.phase().name(), "link_lost");
+        };
+        // Still OFFBOARD when it comes back (PX4 kept our stream): follow at once.
+        let mut m = Offboard::new(cfg(), 3.0, 2.5);
+        lose(&mut m);
+        assert!(run(&mut m, 3.5, 3.6, p, |t| heard(OFFB, true, t)).is_empty());
+        assert_eq!((m.phase(), m.link_resumes), (Phase::Follow, 1));
+        // Landed and disarmed meanwhile: never re-arm.
+        let mut m = Offboard::new(cfg(), 3.0, 2.5);
+        lose(&mut m);
+        assert!(run(&mut m, 3.5, 8.0, p, |t| heard(LOITER, false, t)).is_empty());
+        assert_eq!(m.phase(), Phase::External);
+        // Resume switched off: a failsafe mode found on return is treated like a pilot switch.
+        let mut m = Offboard::new(OffboardCfg { resume_after_link_loss: false, ..cfg() }, 3.0, 2.5);
+        lose(&mut m);
+        assert!(run(&mut m, 3.5, 8.0, p, |t| heard(POSCTL, true, t)).is_empty());
+        assert_eq!(m.phase(), Phase::External);
+        // Lost again during the re-handshake: back to link_lost, still no Arm.
+        let mut m = Offboard::new(cfg(), 3.0, 2.5);
+        lose(&mut m);
+        run(&mut m, 3.5, 4.0, p, |t| heard(POSCTL, true, t));
+        assert_eq!(m.phase().name(), "request_offboard");
+        let again = heard(POSCTL, true, 3.95);
+        let cmds = run(&mut m, 4.0, 9.0, p, |_| again);
+        assert!(cmds.iter().all(|c| c.1 == Command::SetOffboard), "{cmds:?}");
+        assert_eq!((m.phase().name(), m.link_losses), ("link_lost", 2));
     }
 
     #[test]

@@ -28,6 +28,9 @@ pub struct Report {
     pub last_latency_s: f64,
     pub max_latency_s: f64,
     pub sum_latency_s: f64,
+    /// MAVLink link losses while flying, and re-entries into OFFBOARD after one ([`crate::offboard`]).
+    pub link_losses: u64,
+    pub link_resumes: u64,
 }
 
 pub struct Shared {

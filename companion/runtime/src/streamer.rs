@@ -174,6 +174,8 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
             rep.phase = machine.phase().name();
             rep.commands += cmds.len() as u64;
             rep.hold_reason = hold_reason;
+            rep.link_losses = machine.link_losses;
+            rep.link_resumes = machine.link_resumes;
             if let Some(sp) = sp {
                 rep.setpoints += 1;
                 rep.clamped += clamped as u64;

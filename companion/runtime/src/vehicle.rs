@@ -70,6 +70,8 @@ pub struct VehicleState {
     pub yaw_ned: Option<f32>,
     pub last_ack: Option<Ack>,
     pub heartbeats: u64,
+    /// When anything was last heard from the autopilot (heartbeat, position, attitude, ack).
+    pub last_rx_at: Option<f64>,
 }
 
 impl VehicleState {
@@ -79,6 +81,11 @@ impl VehicleState {
 
     pub fn heartbeat_fresh(&self, now: f64, timeout: f64) -> bool {
         self.heartbeat_at.is_some_and(|t| now - t <= timeout)
+    }
+
+    /// Something arrived from the autopilot within `timeout` (s).
+    pub fn link_fresh(&self, now: f64, timeout: f64) -> bool {
+        self.last_rx_at.is_some_and(|t| now - t <= timeout)
     }
 
     pub fn offboard(&self) -> bool {
@@ -92,6 +99,7 @@ impl VehicleState {
         self.base_mode = base_mode;
         self.heartbeat_at = Some(now);
         self.heartbeats += 1;
+        self.last_rx_at = Some(now);
     }
 
     /// LOCAL_POSITION_NED; non-finite values are ignored (kept: the previous estimate).
@@ -101,6 +109,7 @@ impl VehicleState {
             self.velocity_ned = v;
             self.position_at = Some(now);
         }
+        self.last_rx_at = Some(now);
     }
 
     pub fn on_attitude(&mut self, yaw: f32) {
@@ -111,6 +120,7 @@ impl VehicleState {
 
     pub fn on_ack(&mut self, command: u16, result: u8, now: f64) {
         self.last_ack = Some(Ack { command, result, at: now });
+        self.last_rx_at = Some(now);
     }
 
     /// Position (scene ENU), velocity (ENU) and yaw (ENU) if a position is known.

@@ -40,6 +40,7 @@ pub fn config(cfg: &ZenohCfg) -> Result<Config> {
     let set = |c: &mut Config, k: &str, v: String| c.insert_json5(k, &v).map_err(|e| zerr(format!("{k}: {e}")));
     set(&mut c, "mode", js(&cfg.mode))?;
     set(&mut c, "scouting/multicast/enabled", cfg.multicast_scouting.to_string())?;
+    set(&mut c, "connect/retry", reconnect_json5(cfg.reconnect_init_ms, cfg.reconnect_max_ms))?;
     if !cfg.connect.is_empty() {
         set(&mut c, "connect/endpoints", js(&cfg.connect))?;
     }
@@ -61,6 +62,11 @@ pub fn config(cfg: &ZenohCfg) -> Result<Config> {
         set(&mut c, "scouting/gossip/enabled", "false".into())?;
     }
     Ok(c)
+}
+
+/// Zenoh `connect/retry` (how soon a lost `connect` endpoint is tried again), JSON5.
+pub fn reconnect_json5(init_ms: u64, max_ms: u64) -> String {
+    format!("{{period_init_ms: {init_ms}, period_max_ms: {max_ms}, period_increase_factor: 2.0}}")
 }
 
 /// The Zenoh `access_control` section for `[zenoh.access_control]`: default deny; trusted links
@@ -162,6 +168,14 @@ mod tests {
         assert_eq!(acl["default_permission"], "deny");
         assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false");
         assert!(acl.to_string().contains("fafp/uav0/status"));
+    }
+
+    #[test]
+    fn reconnect_retry_is_set() {
+        let c = config(&ZenohCfg::default()).expect("zenoh accepts connect/retry");
+        let r: Value = serde_json::from_str(&c.get_json("connect/retry").unwrap()).unwrap();
+        assert_eq!(r["period_init_ms"], 250);
+        assert_eq!(r["period_max_ms"], 500);
     }
 
     #[test]

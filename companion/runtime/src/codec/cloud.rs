@@ -75,7 +75,7 @@ pub fn decode_cloud(bytes: &[u8], max_points: usize) -> Result<CloudObs, Reject>
         let c = axes.map(|(off, ty)| read(chunk, off, ty));
         let local = Vec3::new(c[0], c[1], c[2]);
         // A finite but huge local point (e.g. 2^127) can overflow to ±inf/NaN in the rotation or the
-        // offset (found by fuzzing, docs/RELIABILITY_fuzz_signing.md): the world point is checked too.
+        // offset (found by fuzzing, docs/RELIABILITY.md): the world point is checked too.
         let world = sensor + rot * local;
         if local.iter().chain(world.iter()).all(|x| x.is_finite()) {
             points.push(world);
