@@ -72,7 +72,7 @@ def chart(level: str, table: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     profs = list(table)
-    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(profs)), 4))
+    fig, ax = plt.subplots(figsize=(max(7, 1.3 * len(profs)), 4.4))
     w = 0.38
     for i, split in enumerate(SETTINGS):
         means = [table[p][split]["stt@8"]["mean"] for p in profs]
@@ -85,8 +85,8 @@ def chart(level: str, table: dict, path: Path) -> None:
     ax.set_xticks(np.arange(len(profs)), profs, rotation=15)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("STT@8")
-    ax.set_title(f"{level.upper()} stress (FCITL, companion `ours`): STT@8 mean ± SE, CR = runs with a collision")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(f"{level.upper()} stress (FCITL, companion `ours`)\nSTT@8 mean ± SE; CR = share of runs with a collision", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
