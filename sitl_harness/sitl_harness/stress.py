@@ -14,14 +14,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
-import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from .sweep import bootstrap, run_one
+from .sweep import bootstrap, run_one, run_pool
 
 LAT = lambda s: ["--target-latency", str(s), "--lidar-latency", str(s)]  # noqa: E731  observation latency, both inputs
 PROFILES = {
@@ -111,29 +108,10 @@ def main(argv=None) -> int:
     root = Path(__file__).resolve().parents[2]
     jobs = [(prof, split, ep) for prof in profiles for split in SETTINGS for ep in range(a.episodes)]
     results = {prof: {s: [] for s in SETTINGS} for prof in profiles}
-    done, lock, t0, slots = 0, threading.Lock(), time.time(), list(range(a.jobs))
     companion = str(Path(a.companion).resolve())
-
-    def work(job):
-        nonlocal done
-        prof, split, ep = job
-        with lock:
-            slot = slots.pop()
-        try:
-            r = run_one(root, companion, a.out / prof, split, ep, slot, profiles[prof], a.port_base)
-        finally:
-            with lock:
-                slots.append(slot)
-        with lock:
-            results[prof][split].append(r)
-            done += 1
-            el = time.time() - t0
-            print(f"\r[{done}/{len(jobs)}] {prof} {split} ep {ep}: {r.get('status')}  elapsed {el:.0f} s  "
-                  f"eta {el / done * (len(jobs) - done):.0f} s", end="", file=sys.stderr, flush=True)
-
-    with ThreadPoolExecutor(max_workers=a.jobs) as ex:
-        list(ex.map(work, jobs))
-    print(file=sys.stderr)
+    run = lambda j, slot: run_one(root, companion, a.out / j[0], j[1], j[2], slot, profiles[j[0]], a.port_base)  # noqa: E731
+    for (prof, split, _), r in run_pool(jobs, a.jobs, run, lambda j: f"{j[0]} {j[1]} ep {j[2]}"):
+        results[prof][split].append(r)
     table = {prof: {s: summarise(rs) for s, rs in by.items()} for prof, by in results.items()}
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / f"stress_{a.level}.json").write_text(json.dumps(

@@ -45,6 +45,31 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
     return json.loads(res.read_text()) if res.exists() else {"status": "error", "message": "no result.json"}
 
 
+def run_pool(jobs: list, n_jobs: int, run, label) -> list:
+    """Run `run(job, slot)` for every job, `n_jobs` at a time, each with its own port slot
+    (0..n_jobs-1), with a progress line; returns [(job, result)] in completion order."""
+    out, lock, t0, slots = [], threading.Lock(), time.time(), list(range(n_jobs))
+
+    def work(job):
+        with lock:
+            slot = slots.pop()
+        try:
+            r = run(job, slot)
+        finally:
+            with lock:
+                slots.append(slot)
+        with lock:
+            out.append((job, r))
+            el = time.time() - t0
+            print(f"\r[{len(out)}/{len(jobs)}] {label(job)}: {r.get('status')}  elapsed {el:.0f} s  "
+                  f"eta {el / len(out) * (len(jobs) - len(out)):.0f} s", end="", file=sys.stderr, flush=True)
+
+    with ThreadPoolExecutor(max_workers=n_jobs) as ex:
+        list(ex.map(work, jobs))
+    print(file=sys.stderr)
+    return out
+
+
 def bootstrap(x: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float, float, float]:
     if len(x) == 0:
         return (float("nan"),) * 4
@@ -116,28 +141,10 @@ def main(argv=None) -> int:
     root = Path(__file__).resolve().parents[2]
     jobs = [("ID", e) for e in range(a.id)] + [("OOD", e) for e in range(a.ood)]
     results: dict[str, list[dict]] = {"ID": [], "OOD": []}
-    done, lock, t0 = 0, threading.Lock(), time.time()
-    slots = list(range(a.jobs))
-
-    def work(job):
-        nonlocal done
-        with lock:
-            slot = slots.pop()
-        try:
-            r = run_one(root, str(Path(a.companion).resolve()), a.out, job[0], job[1], slot, a.run_arg)
-        finally:
-            with lock:
-                slots.append(slot)
-        with lock:
-            results[job[0]].append(r)
-            done += 1
-            el = time.time() - t0
-            print(f"\r[{done}/{len(jobs)}] {job[0]} ep {job[1]}: {r.get('status')}  elapsed {el:.0f} s  "
-                  f"eta {el / done * (len(jobs) - done):.0f} s", end="", file=sys.stderr, flush=True)
-
-    with ThreadPoolExecutor(max_workers=a.jobs) as ex:
-        list(ex.map(work, jobs))
-    print(file=sys.stderr)
+    companion = str(Path(a.companion).resolve())
+    for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg),
+                                  lambda j: f"{j[0]} ep {j[1]}"):
+        results[split].append(r)
     table = aggregate(results)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg}, indent=2))
