@@ -5,6 +5,7 @@
 
 Writes OUT/tables.md and OUT/claims.md. Paper values are transcribed from
 ../shared/paper/future_aware_flow_planning.tex (Tables 1, 2, 4, 5, 7, 8, 9, 10, 11)."""
+import csv
 import json
 import sys
 from pathlib import Path
@@ -82,7 +83,17 @@ def main():
 
     four = ["safeflow", "safeflowmatcher", "future-mpc", "ours"]
     have = lambda split, ms: all(get(split, m, "CR") is not None for m in ms)
-    claim("Ours has zero ID collision rate (CR = 0.000).", None if get("id", "ours", "CR") is None else round(get("id", "ours", "CR"), 3) == 0.0)
+    def touched(split, m):
+        """Episodes of `m` with any collision: (touched, total), from main_<split>/episodes.csv."""
+        p = out / f"main_{split}" / "episodes.csv"
+        if not p.exists():
+            return None
+        rows = [r for r in csv.DictReader(p.open()) if r["method"] == m]
+        return sum(int(r["collided"]) for r in rows), len(rows)
+
+    t = touched("id", "ours")
+    note = f" (CR rounded to 3 decimals as the paper reports it; {t[0]} of {t[1]} episodes touch an obstacle)" if t else ""
+    claim("Ours has zero ID collision rate (CR = 0.000)." + note, None if get("id", "ours", "CR") is None else round(get("id", "ours", "CR"), 3) == 0.0)
     claim("Ours has the highest ID STT@8 of the four methods.", (get("id", "ours", "STT@8") >= max(get("id", m, "STT@8") for m in four)) if have("id", four) else None)
     claim("Ours has the lowest OOD macro collision rate of the four methods.", (get("ood", "ours", "CR") <= min(get("ood", m, "CR") for m in four)) if have("ood", four) else None)
     claim("Ours has the best OOD macro FDE of the four methods.", (get("ood", "ours", "FDE") <= min(get("ood", m, "FDE") for m in four)) if have("ood", four) else None)

@@ -6,10 +6,11 @@
 //! planner is kept; files are written under a temporary name and renamed when complete.
 use crate::clock::WallClock;
 use crate::missions;
+use crate::registry;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use fafp_core::expert::dataset::{first_effective, mission_quota, scene_id, split_scenes, training_mission, SPLIT_SEED, TRAIN_EPISODE_SEED};
-use fafp_core::expert::episode::expert_episode;
+use fafp_core::expert::episode::{driven_episode, expert_episode};
 use fafp_core::expert::follow::ExpertConfig;
 use fafp_core::expert::PlannerKind;
 use fafp_core::mission::Mission;
@@ -45,6 +46,11 @@ pub struct DataArgs {
     /// States per rollout (default: the mission's replans, 25).
     #[arg(long)]
     pub replans: Option<usize>,
+    /// DAgger: the states are the ones this planner visits (e.g. flow-base, run as the benchmark
+    /// runs it, with the constant-velocity futures it was trained on), labelled by every expert.
+    /// Default: the expert's own rollout.
+    #[arg(long)]
+    pub driver: Option<String>,
 }
 
 /// Per-planner tallies.
@@ -89,7 +95,7 @@ fn existing(path: &Path, planners: &[PlannerKind]) -> Option<BTreeMap<String, Ta
     planners.iter().all(|p| t.contains_key(p.name())).then_some(t)
 }
 
-fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path) -> Result<Outcome> {
+fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path, driver: Option<&str>) -> Result<Outcome> {
     let path = dir.join(format!("{}.jsonl", e.id));
     if let Some(t) = existing(&path, planners) {
         return Ok(Outcome::Kept(t));
@@ -101,15 +107,20 @@ fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig,
     let f = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     let mut w = BufWriter::new(f);
     let mut tally: BTreeMap<String, Tally> = BTreeMap::new();
-    for &k in planners {
-        let t = tally.entry(k.name().to_string()).or_default();
-        for rec in expert_episode(&ctx, m, &e.id, k, cfg, &clock) {
-            t.records += 1;
-            t.success += rec.success as usize;
-            t.seconds += rec.plan_seconds;
-            serde_json::to_writer(&mut w, &rec)?;
-            w.write_all(b"\n")?;
+    let records: Vec<_> = match driver {
+        Some(name) => {
+            let mut d = registry::make_planner(name)?;
+            driven_episode(&ctx, m, &e.id, planners, cfg, &clock, d.as_mut(), registry::make_predictor().as_ref())
         }
+        None => planners.iter().flat_map(|&k| expert_episode(&ctx, m, &e.id, k, cfg, &clock)).collect(),
+    };
+    for rec in records {
+        let t = tally.entry(rec.planner.clone()).or_default();
+        t.records += 1;
+        t.success += rec.success as usize;
+        t.seconds += rec.plan_seconds;
+        serde_json::to_writer(&mut w, &rec)?;
+        w.write_all(b"\n")?;
     }
     w.into_inner().map_err(|e| e.into_error()).and_then(|f| f.sync_all()).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &path).with_context(|| format!("renaming {} → {}", tmp.display(), path.display()))?;
@@ -134,6 +145,10 @@ pub fn run(a: DataArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     if planners.is_empty() {
         bail!("--planners is empty");
+    }
+    if let Some(d) = &a.driver {
+        // Fail before the scene loop when the driver (or its weights) is unavailable.
+        registry::make_planner(d).with_context(|| format!("--driver {d}"))?;
     }
     if let Some(t) = a.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
@@ -163,7 +178,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     let outcomes: Vec<(String, Outcome)> = entries
         .par_iter()
         .map(|e| {
-            let o = run_scene(e, &ms[e.mission], &planners, &cfg, &dir);
+            let o = run_scene(e, &ms[e.mission], &planners, &cfg, &dir, a.driver.as_deref());
             bar.inc(1);
             o.map(|o| (e.id.clone(), o))
         })
@@ -205,6 +220,7 @@ pub fn run(a: DataArgs) -> Result<()> {
         "split_seed": SPLIT_SEED,
         "missions": ms.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
         "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "driver": a.driver,
         "scenes": ids.len(),
         "skipped": skipped,
         "split": { "train": split.train.len(), "val": split.val.len(), "test": split.test.len() },

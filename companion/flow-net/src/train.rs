@@ -47,6 +47,14 @@ pub struct TrainConfig {
     pub variant: Option<Variant>,
     /// Expert data folder (split.json + scenes/).
     pub data: PathBuf,
+    /// More expert folders with the same scenes' split, e.g. DAgger records (`companion data
+    /// --driver flow-base`); their train / val records join `data`'s.
+    #[serde(default)]
+    pub extra_data: Vec<PathBuf>,
+    /// Planner stage: start from these weights (and keep their normalisation statistics) instead
+    /// of a fresh network, e.g. to fine-tune on DAgger records.
+    #[serde(default)]
+    pub init_weights: Option<PathBuf>,
     /// Selected weights (best validation loss) are written here (+ sidecar .json).
     pub out: PathBuf,
     /// Resumable checkpoints.
@@ -291,6 +299,18 @@ pub fn build_model(
                         .into(),
                 ));
             }
+            if let Some(init) = &tc.init_weights {
+                let model = Model::load(init, Some(variant))?;
+                if model.net.cfg != *cfg {
+                    return Err(FlowNetError::Config(format!(
+                        "{}: init_weights were trained with preset `{}`, this config asks for `{}`",
+                        init.display(),
+                        model.net.cfg.preset,
+                        cfg.preset
+                    )));
+                }
+                return Ok(model);
+            }
             // Statistics of the expert minus each sample's normalisation centre.
             let trajs: Vec<Vec<[f32; 3]>> = train
                 .iter()
@@ -344,7 +364,13 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
         cfg.preset
     ));
     let predictor = ConstantVelocityPredictor::default();
-    let (train, mut val) = load_split(&cfg, &tc.data, &predictor, tc.max_scenes)?;
+    let (mut train, mut val) = load_split(&cfg, &tc.data, &predictor, tc.max_scenes)?;
+    for extra in &tc.extra_data {
+        let (t, v) = load_split(&cfg, extra, &predictor, tc.max_scenes)?;
+        progress.log(&format!("+ {}: {} train / {} val samples", extra.display(), t.len(), v.len()));
+        train.extend(t);
+        val.extend(v);
+    }
     if tc.val_records > 0 && val.len() > tc.val_records {
         // Evenly spaced subset, fixed across epochs.
         let step = val.len() as f64 / tc.val_records as f64;
@@ -492,6 +518,8 @@ fn training_record(
     serde_json::json!({
         "stage": stage_name(stage),
         "data": tc.data,
+        "extra_data": tc.extra_data,
+        "init_weights": tc.init_weights,
         "base_weights": tc.base_weights,
         "batch_size": tc.batch_size,
         "lr": tc.lr, "weight_decay": tc.weight_decay, "grad_clip": tc.grad_clip,

@@ -12,7 +12,7 @@ use super::timing::DynLimits;
 use super::PlannerKind;
 use crate::mission::Mission;
 use crate::rng::{hash_str, Rng};
-use crate::rollout::{observe, target_history_world, Clock, EpisodeContext, UavState};
+use crate::rollout::{observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -90,88 +90,140 @@ fn arr(v: &Vec3) -> [f32; 3] {
     [v.x, v.y, v.z]
 }
 
-/// All records of one scene for one expert planner. `scene_id` names the scene in the records.
-pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: PlannerKind, cfg: &ExpertConfig, clock: &dyn Clock) -> Vec<ExpertRecord> {
+/// The expert's label for one observed state: plan from `uav` toward the target's true future.
+/// Returns the record and the plan's world waypoints (empty when it failed).
+#[allow(clippy::too_many_arguments)]
+fn label_state(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: PlannerKind, planner: &mut dyn super::GeometricPlanner, cfg: &ExpertConfig, clock: &dyn Clock, replan: usize, uav: &UavState, obs: &Observation, i_now: usize) -> (ExpertRecord, Option<Vec<Vec3>>) {
     let scene = ctx.scene;
     let r = &mission.rollout;
     let track = &scene.target;
-    let mut uav = UavState { position: Vec3::from(scene.uav_start.position), velocity: Vec3::from(scene.uav_start.velocity), acceleration: Vec3::zeros() };
-    let mut yaw = scene.uav_start.yaw;
+    let frame = obs.frame;
     let limits = DynLimits { max_speed: mission.uav.max_speed, max_accel: mission.uav.max_accel, dt: r.dt, horizon: r.horizon };
+    let first = i_now.saturating_sub(PAST_SAMPLES);
+    let target_path: Vec<Vec3> = (first..=i_now + r.horizon).map(|i| track.pos(i)).collect();
+    let prob = FollowProblem {
+        field: &ctx.field,
+        arena_min: [scene.bounds.min[0], scene.bounds.min[1]],
+        arena_max: [scene.bounds.max[0], scene.bounds.max[1]],
+        uav_radius: scene.uav_radius,
+        p0: uav.position,
+        v0: uav.velocity,
+        target_path: &target_path,
+        now: i_now - first,
+        z_band: mission.uav.altitude_band,
+        limits,
+    };
+    let mut rng = Rng::derive(scene.seed, &[hash_str(&scene.mission), scene.candidate as u64, hash_str(kind.name()), replan as u64]);
+    let started = clock.now_secs();
+    let plan = plan_follow(&prob, cfg, planner, &mut rng);
+    let plan_seconds = clock.now_secs() - started;
+    let rec = ExpertRecord {
+        schema: RECORD_SCHEMA.into(),
+        scene_id: scene_id.into(),
+        mission: scene.mission.clone(),
+        candidate: scene.candidate,
+        scene_seed: scene.seed,
+        planner: kind.name().into(),
+        replan,
+        t: (replan * r.k_exec) as f32 * r.dt,
+        dt: r.dt,
+        success: plan.success,
+        failure: plan.failure.clone(),
+        frame: FrameRecord { origin: arr(&frame.origin), yaw: frame.yaw },
+        uav_state: StateRecord { position: arr(&obs.uav.position), velocity: arr(&obs.uav.velocity), acceleration: arr(&obs.uav.acceleration) },
+        limits: LimitsRecord { max_speed: obs.limits.max_speed, max_accel: obs.limits.max_accel, z_min: obs.limits.z_min, z_max: obs.limits.z_max, altitude: obs.limits.altitude },
+        target_history: obs.history.iter().map(arr).collect(),
+        target_future: (1..=r.horizon).map(|k| arr(&frame.point_to_ego(&track.pos(i_now + k)))).collect(),
+        obstacles: obs.obstacles.iter().map(arr).collect(),
+        expert: plan.waypoints.iter().map(|p| arr(&frame.point_to_ego(p))).collect(),
+        min_clearance: plan.min_clearance.is_finite().then_some(plan.min_clearance),
+        path_length: super::space::path_length(&plan.path),
+        searched_legs: plan.searched_legs,
+        plan_seconds,
+    };
+    let ok = plan.success.then_some(plan.waypoints);
+    (rec, ok)
+}
+
+/// Execute the first K_exec waypoints of `world` as `run_episode` does (finite-difference state);
+/// true when a segment hits an obstacle.
+fn execute(ctx: &EpisodeContext, mission: &Mission, uav: &mut UavState, world: &[Vec3]) -> bool {
+    let r = &mission.rollout;
+    let (mut prev, mut prev_v) = (uav.position, uav.velocity);
+    let mut hit = false;
+    for q in world.iter().take(r.k_exec) {
+        hit |= ctx.field.segment_collides(&prev, q, ctx.scene.uav_radius, r.check_step);
+        let v = (q - prev) / r.dt;
+        uav.acceleration = (v - prev_v) / r.dt;
+        prev_v = v;
+        prev = *q;
+    }
+    uav.position = prev;
+    uav.velocity = prev_v;
+    hit
+}
+
+/// The benchmark's fallback: continue the last plan past the executed prefix, else hold.
+fn continue_plan(last: &[Vec3], uav: &UavState, mission: &Mission) -> Vec<Vec3> {
+    let r = &mission.rollout;
+    let mut f: Vec<Vec3> = last.iter().skip(r.k_exec).copied().collect();
+    f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
+    f
+}
+
+fn start_state(ctx: &EpisodeContext) -> (UavState, f32) {
+    let s = &ctx.scene.uav_start;
+    (UavState { position: Vec3::from(s.position), velocity: Vec3::from(s.velocity), acceleration: Vec3::zeros() }, s.yaw)
+}
+
+/// All records of one scene for one expert planner. `scene_id` names the scene in the records.
+pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: PlannerKind, cfg: &ExpertConfig, clock: &dyn Clock) -> Vec<ExpertRecord> {
+    let r = &mission.rollout;
+    let (mut uav, mut yaw) = start_state(ctx);
     let mut planner = kind.make();
     let mut fallback: Vec<Vec3> = vec![];
     let mut out = Vec::with_capacity(r.max_replans);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
-        let (i_now, history_world) = target_history_world(track, t, r.history);
+        let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
         let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
-        let frame = obs.frame;
-        yaw = frame.yaw;
-        let first = i_now.saturating_sub(PAST_SAMPLES);
-        let target_path: Vec<Vec3> = (first..=i_now + r.horizon).map(|i| track.pos(i)).collect();
-        let prob = FollowProblem {
-            field: &ctx.field,
-            arena_min: [scene.bounds.min[0], scene.bounds.min[1]],
-            arena_max: [scene.bounds.max[0], scene.bounds.max[1]],
-            uav_radius: scene.uav_radius,
-            p0: uav.position,
-            v0: uav.velocity,
-            target_path: &target_path,
-            now: i_now - first,
-            z_band: mission.uav.altitude_band,
-            limits,
-        };
-        let mut rng = Rng::derive(scene.seed, &[hash_str(&scene.mission), scene.candidate as u64, hash_str(kind.name()), replan as u64]);
-        let started = clock.now_secs();
-        let plan = plan_follow(&prob, cfg, planner.as_mut(), &mut rng);
-        let plan_seconds = clock.now_secs() - started;
-        out.push(ExpertRecord {
-            schema: RECORD_SCHEMA.into(),
-            scene_id: scene_id.into(),
-            mission: scene.mission.clone(),
-            candidate: scene.candidate,
-            scene_seed: scene.seed,
-            planner: kind.name().into(),
-            replan,
-            t,
-            dt: r.dt,
-            success: plan.success,
-            failure: plan.failure.clone(),
-            frame: FrameRecord { origin: arr(&frame.origin), yaw: frame.yaw },
-            uav_state: StateRecord { position: arr(&obs.uav.position), velocity: arr(&obs.uav.velocity), acceleration: arr(&obs.uav.acceleration) },
-            limits: LimitsRecord { max_speed: obs.limits.max_speed, max_accel: obs.limits.max_accel, z_min: obs.limits.z_min, z_max: obs.limits.z_max, altitude: obs.limits.altitude },
-            target_history: obs.history.iter().map(arr).collect(),
-            target_future: (1..=r.horizon).map(|k| arr(&frame.point_to_ego(&track.pos(i_now + k)))).collect(),
-            obstacles: obs.obstacles.iter().map(arr).collect(),
-            expert: plan.waypoints.iter().map(|p| arr(&frame.point_to_ego(p))).collect(),
-            min_clearance: plan.min_clearance.is_finite().then_some(plan.min_clearance),
-            path_length: super::space::path_length(&plan.path),
-            searched_legs: plan.searched_legs,
-            plan_seconds,
-        });
-        let world: Vec<Vec3> = if plan.success {
-            plan.waypoints
-        } else {
-            let mut f: Vec<Vec3> = fallback.iter().skip(r.k_exec).copied().collect();
-            f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
-            f
-        };
-        // Execute the first K_exec waypoints as run_episode does (finite-difference state).
-        let (mut prev, mut prev_v) = (uav.position, uav.velocity);
-        let mut hit = false;
-        for q in world.iter().take(r.k_exec) {
-            hit |= ctx.field.segment_collides(&prev, q, scene.uav_radius, r.check_step);
-            let v = (q - prev) / r.dt;
-            uav.acceleration = (v - prev_v) / r.dt;
-            prev_v = v;
-            prev = *q;
-        }
-        uav.position = prev;
-        uav.velocity = prev_v;
+        yaw = obs.frame.yaw;
+        let (rec, plan) = label_state(ctx, mission, scene_id, kind, planner.as_mut(), cfg, clock, replan, &uav, &obs, i_now);
+        out.push(rec);
+        let world = plan.unwrap_or_else(|| continue_plan(&fallback, &uav, mission));
+        let hit = execute(ctx, mission, &mut uav, &world);
         fallback = world;
         if hit {
             break;
         }
+    }
+    out
+}
+
+/// DAgger records: the states a `driver` planner visits (run exactly as `run_episode` runs it,
+/// collisions included), each labelled by every expert in `kinds`. Labels teach the learner to
+/// recover from the states its own errors lead to, which the expert's rollout never visits.
+pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kinds: &[PlannerKind], cfg: &ExpertConfig, clock: &dyn Clock, driver: &mut dyn Planner, predictor: &dyn Predictor) -> Vec<ExpertRecord> {
+    let r = &mission.rollout;
+    let (mut uav, mut yaw) = start_state(ctx);
+    let mut planners: Vec<_> = kinds.iter().map(|k| k.make()).collect();
+    driver.reset();
+    let mut fallback: Vec<Vec3> = vec![];
+    let mut out = Vec::with_capacity(r.max_replans * kinds.len());
+    for replan in 0..r.max_replans {
+        let t = (replan * r.k_exec) as f32 * r.dt;
+        let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
+        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        yaw = obs.frame.yaw;
+        for (k, p) in kinds.iter().zip(planners.iter_mut()) {
+            out.push(label_state(ctx, mission, scene_id, *k, p.as_mut(), cfg, clock, replan, &uav, &obs, i_now).0);
+        }
+        let world = match predict_and_plan(mission, &obs, driver, predictor, replan, 0.0) {
+            Ok(p) => p.iter().map(|q| obs.frame.point_to_world(q)).collect(),
+            Err(_) => continue_plan(&fallback, &uav, mission),
+        };
+        execute(ctx, mission, &mut uav, &world);
+        fallback = world;
     }
     out
 }
@@ -208,5 +260,30 @@ mod tests {
         assert_eq!(a, b);
         let line = serde_json::to_string(&a[0]).unwrap();
         assert_eq!(serde_json::from_str::<ExpertRecord>(&line).unwrap(), a[0]);
+    }
+
+    #[test]
+    fn driven_records_follow_the_driver_and_label_every_state() {
+        let text = crate::mission::tests::MIN.replace("name = \"t\"", "name = \"expert_unit\"\nepisodes = 1");
+        let mut m = Mission::from_toml(&text).unwrap();
+        m.rollout.max_replans = 4;
+        let scene = generate_episode(&m, 0).unwrap();
+        let ctx = EpisodeContext::new(&scene);
+        let cfg = ExpertConfig::default();
+        let kinds = [PlannerKind::RrtConnect, PlannerKind::RrtStar];
+        let predictor = crate::predictor::ConstantVelocityPredictor::default();
+        let run = || {
+            let mut driver = crate::planners::make("direct-chase").unwrap();
+            driven_episode(&ctx, &m, "s0", &kinds, &cfg, &FrozenClock, driver.as_mut(), &predictor)
+        };
+        let a = run();
+        assert_eq!(a.len(), 4 * kinds.len());
+        // Both experts label the same state; states come from the driver, not the expert.
+        assert_eq!(a[0].frame, a[1].frame);
+        assert_eq!((a[0].planner.as_str(), a[1].planner.as_str()), ("rrtconnect", "rrtstar"));
+        let own = expert_episode(&ctx, &m, "s0", PlannerKind::RrtConnect, &cfg, &FrozenClock);
+        assert_eq!(own[0].frame, a[0].frame, "first state is the scene start");
+        assert_ne!(own[2].frame, a[4].frame, "later states are the driver's");
+        assert_eq!(a, run());
     }
 }

@@ -55,6 +55,9 @@ impl Default for ExpertConfig {
     }
 }
 
+/// Path length (m) over which a start inside the margin must regain the full margin.
+const RECOVERY_ARC: f32 = 2.0;
+
 /// One expert query, world frame.
 pub struct FollowProblem<'a> {
     pub field: &'a ObstacleField,
@@ -180,17 +183,26 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
     // Global space: the arena (plus the UAV, if it ever strays out), for nudging and smoothing.
     let all: Vec<Vec3> = std::iter::once(prob.p0).chain(future.iter().map(|p| flat(*p))).collect();
     let global = leg_space(prob.field, plan_r, &all, 1e4, cfg.vertical, prob);
-    let check = Space::new(prob.field, check_r, global.lo, global.hi);
+
+    // A start inside the margin (a learner's state, DAgger) is allowed to leave it: the required
+    // clearance ramps from the start's own to the margin over the first RECOVERY_ARC of path.
+    let d0 = prob.field.distance(&prob.p0, check_r + 1.0);
+    let start_r = if d0 >= check_r { check_r } else { d0 - 0.01 };
+    if start_r < 0.05 {
+        return ExpertPlan::failed(format!("start {d0:.3} m from an obstacle surface"));
+    }
+    let start_check = Space::new(prob.field, start_r, global.lo, global.hi);
+    let reach = if start_r < check_r { 1.0 } else { 0.5 };
 
     // Start: where the UAV's momentum carries it, then out of the slack band if it is inside it.
     let mut prefix = vec![prob.p0];
     let lead = prob.p0 + prob.v0 * cfg.lead_time;
-    if prob.v0.norm() > 0.2 && global.is_valid(&lead) && check.motion_valid(&prob.p0, &lead) {
+    if prob.v0.norm() > 0.2 && global.is_valid(&lead) && start_check.motion_valid(&prob.p0, &lead) {
         prefix.push(lead);
     }
     let from = *prefix.last().unwrap_or(&prob.p0);
-    let Some(start) = nudge(&global, &from, 0.5, Some((&check, &from))) else {
-        return ExpertPlan::failed("start: no free state within 0.5 m");
+    let Some(start) = nudge(&global, &from, reach, Some((&start_check, &from))) else {
+        return ExpertPlan::failed(format!("start: no free state within {reach} m"));
     };
     if (start - from).norm() > 1e-6 {
         prefix.push(start);
@@ -256,19 +268,24 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
     // Final check: exact count, dynamics, altitude band, dense clearance.
     let mut plan = ExpertPlan { waypoints, path, searched_legs, ..Default::default() };
     let mut min_d = f32::INFINITY;
-    let mut prev = prob.p0;
+    let mut short = false;
+    let (mut prev, mut arc) = (prob.p0, 0.0f32);
     for q in &plan.waypoints {
-        let n = (((q - prev).norm() / cfg.check_step).ceil() as usize).max(1);
+        let seg = (q - prev).norm();
+        let n = ((seg / cfg.check_step).ceil() as usize).max(1);
         for k in 1..=n {
-            let p = prev + (q - prev) * (k as f32 / n as f32);
-            min_d = min_d.min(prob.field.distance(&p, check_r + 1.0));
+            let u = k as f32 / n as f32;
+            let d = prob.field.distance(&(prev + (q - prev) * u), check_r + 1.0);
+            min_d = min_d.min(d);
+            short |= d < start_r + (check_r - start_r) * ((arc + seg * u) / RECOVERY_ARC).min(1.0);
         }
+        arc += seg;
         prev = *q;
     }
     plan.min_clearance = min_d - prob.uav_radius;
     plan.failure = if let Err(e) = check_dynamics(&prob.p0, &prob.v0, &plan.waypoints, &prob.limits) {
         Some(e)
-    } else if min_d < check_r {
+    } else if short {
         Some(format!("clearance {:.3} m < margin {:.2} m", plan.min_clearance, cfg.margin))
     } else if plan.waypoints.iter().any(|p| p.z < prob.z_band[0] - 1e-3 || p.z > prob.z_band[1] + 1e-3) {
         Some("outside the altitude band".into())
@@ -277,4 +294,53 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
     };
     plan.success = plan.failure.is_none();
     plan
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Obstacle;
+
+    /// Target flying +x at 2 m/s, 10 m ahead of the UAV; a 0.3 m post beside the UAV's start.
+    fn problem<'a>(field: &'a ObstacleField, path: &'a [Vec3], p0: Vec3) -> FollowProblem<'a> {
+        FollowProblem {
+            field,
+            arena_min: [-20.0, -20.0],
+            arena_max: [60.0, 20.0],
+            uav_radius: 0.25,
+            p0,
+            v0: Vec3::new(1.0, 0.0, 0.0),
+            target_path: path,
+            now: 0,
+            z_band: [1.0, 4.0],
+            limits: DynLimits { max_speed: 4.0, max_accel: 5.0, dt: 0.2, horizon: 64 },
+        }
+    }
+
+    #[test]
+    fn a_start_inside_the_margin_is_labelled_with_a_way_out() {
+        let field = ObstacleField::new(&[Obstacle::Cylinder { center: [0.0, 1.0], radius: 0.3, z_min: 0.0, z_max: 8.0 }]);
+        let path: Vec<Vec3> = (0..=64).map(|i| Vec3::new(10.0 + 0.4 * i as f32, 0.0, 2.5)).collect();
+        let cfg = ExpertConfig::default();
+        let run = |y: f32| plan_follow(&problem(&field, &path, Vec3::new(0.0, y, 2.5)), &cfg, super::super::PlannerKind::RrtConnect.make().as_mut(), &mut Rng::new(3));
+        // 0.4 m from the post's surface: inside the 0.6 m margin, a way out exists.
+        let plan = run(0.3);
+        assert!(plan.success, "{:?}", plan.failure);
+        let surface = |p: &Vec3| field.distance(p, 2.0);
+        let d0 = surface(&Vec3::new(0.0, 0.3, 2.5));
+        // Never closer than the start, and clear of the full margin after RECOVERY_ARC.
+        let mut arc = 0.0;
+        let mut prev = Vec3::new(0.0, 0.3, 2.5);
+        for q in &plan.waypoints {
+            arc += (q - prev).norm();
+            prev = *q;
+            assert!(surface(q) >= d0 - 0.02, "closer than the start: {} < {d0}", surface(q));
+            if arc > RECOVERY_ARC {
+                assert!(surface(q) >= 0.6 - 1e-3, "inside the margin {arc} m along: {}", surface(q));
+            }
+        }
+        // Inside the post: no label.
+        let inside = run(1.0);
+        assert!(!inside.success && inside.failure.unwrap().starts_with("start"));
+    }
 }
