@@ -45,6 +45,10 @@ pub struct BenchArgs {
     /// Target predictor shared by every method: constant-velocity (default) or learned.
     #[arg(long, default_value = "constant-velocity")]
     pub predictor: String,
+    /// Temperature of the flow planners' initial noise (1 = the paper's N(0, I); a diagnostic: 0
+    /// samples the network's deterministic mean path). Every other method ignores it.
+    #[arg(long, default_value_t = 1.0)]
+    pub noise_scale: f32,
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
@@ -83,8 +87,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.methods.is_empty() {
         bail!("--methods is empty");
     }
+    if !(a.noise_scale.is_finite() && a.noise_scale >= 0.0) {
+        bail!("--noise-scale must be a finite number ≥ 0, got {}", a.noise_scale);
+    }
     for name in &a.methods {
-        registry::make_planner(name)?;
+        registry::make_planner_with(name, a.noise_scale)?;
     }
     registry::make_predictor_named(&a.predictor)?;
     if let Some(t) = a.threads {
@@ -108,7 +115,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let clock = WallClock::new();
             let mut out = vec![];
             for method in &a.methods {
-                let mut planner = registry::make_planner(method)?;
+                let mut planner = registry::make_planner_with(method, a.noise_scale)?;
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
                 out.push(EpisodeRow {

@@ -10,10 +10,11 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
-/// obstacle-geometry ablation `ours-points`), and two references (the obstacle-blind follow prior
-/// and the naive direct chase).
-pub const MAIN_METHODS: [&str; 11] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-points", "follow-prior", "direct-chase",
+/// obstacle-geometry ablations `ours-points` and `ours-cylinders`), and two references (the
+/// obstacle-blind follow prior and the naive direct chase).
+pub const MAIN_METHODS: [&str; 12] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-points", "ours-cylinders", "follow-prior",
+    "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];
 const REPORT: &str = include_str!("../../../scripts/paper_report.py");
@@ -41,6 +42,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         future_bias: bias,
         predictor: a.predictor.clone(),
         resamples: a.resamples,
+        noise_scale: a.noise_scale,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

@@ -8,14 +8,22 @@ use fafp_core::predictor::ConstantVelocityPredictor;
 use fafp_core::rollout::{Planner, Predictor};
 
 /// Flow methods that differ from `flow-adapter` only in their safety mechanism (the paper's controlled
-/// comparison: same network, predictor, noise, candidate budget and obstacle samples); `*-points` measure clearance to the raw obstacle samples instead of the cylinders fitted to them
-/// (the obstacle-geometry ablation, docs/BENCHMARKS.md).
-const SAFE_FLOW: [&str; 8] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher", "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points"];
+/// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
+/// clearance to capsules fitted to the obstacle samples; `*-points` to the raw samples and
+/// `*-cylinders` to covering cylinders (the obstacle-geometry ablations, docs/BENCHMARKS.md).
+const SAFE_FLOW: [&str; 12] = [
+    "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
+    "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
+    "ours-cylinders", "flow-posthoc-cylinders", "safeflow-cylinders", "safeflowmatcher-cylinders",
+];
 
 fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
-    let (base, geometry) = match name.strip_suffix("-points") {
-        Some(b) => (b, Geometry::Points),
-        None => (name, Geometry::Cylinders),
+    let (base, geometry) = if let Some(b) = name.strip_suffix("-points") {
+        (b, Geometry::Points)
+    } else if let Some(b) = name.strip_suffix("-cylinders") {
+        (b, Geometry::Cylinders)
+    } else {
+        (name, Geometry::Capsules)
     };
     let safety = match base {
         "ours" => Some(Safety::Embedded(RsepssConfig::default())),
@@ -35,15 +43,21 @@ pub fn planner_names() -> Vec<&'static str> {
 }
 
 pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
+    make_planner_with(name, 1.0)
+}
+
+/// A planner by name, flow planners sampling at initial-noise temperature `noise_scale` (1 = the
+/// paper's; other values are the `bench --noise-scale` diagnostic; non-flow planners ignore it).
+pub fn make_planner_with(name: &str, noise_scale: f32) -> Result<Box<dyn Planner>> {
     if fafp_flow_net::PLANNER_NAMES.contains(&name) {
         // Learned flow planners: weights from $FAFP_WEIGHTS or weights/ (loaded once per process).
         let p = fafp_flow_net::FlowPlanner::load(name, &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("method `{name}`: {e}"))?;
-        return Ok(Box::new(p));
+        return Ok(Box::new(p.with_noise_scale(noise_scale)));
     }
     if let Some((safety, geometry)) = safety_of(name) {
         let p = fafp_flow_net::FlowPlanner::load("flow-adapter", &fafp_flow_net::weights_dir())
             .map_err(|e| anyhow!("method `{name}`: {e}"))?
-            .with_config(SamplerConfig { steps: 12, safety, geometry });
+            .with_config(SamplerConfig { steps: 12, safety, geometry, noise_scale });
         return Ok(Box::new(p));
     }
     planners::make(name).ok_or_else(|| anyhow!("unknown method `{name}` (available: {})", planner_names().join(", ")))

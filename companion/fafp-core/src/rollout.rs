@@ -248,6 +248,22 @@ pub fn target_history_world(track: &crate::scene::TargetTrack, t: f32, history: 
 }
 
 /// Run one episode of the protocol.
+/// Execute the first `k_exec` waypoints of `world` exactly (the benchmark's protocol): the UAV's
+/// velocity and acceleration are finite differences. `on_step(k, from, to)` sees each segment.
+pub fn execute_prefix(uav: &mut UavState, world: &[Vec3], k_exec: usize, dt: f32, mut on_step: impl FnMut(usize, &Vec3, &Vec3)) {
+    let mut prev = uav.position;
+    let mut prev_v = uav.velocity;
+    for (k, q) in world.iter().take(k_exec).enumerate() {
+        on_step(k, &prev, q);
+        let v = (q - prev) / dt;
+        uav.acceleration = (v - prev_v) / dt;
+        prev_v = v;
+        prev = *q;
+    }
+    uav.position = prev;
+    uav.velocity = prev_v;
+}
+
 pub fn run_episode(
     ctx: &EpisodeContext,
     mission: &Mission,
@@ -284,20 +300,12 @@ pub fn run_episode(
                 f
             }
         };
-        let mut prev = uav.position;
-        let mut prev_v = uav.velocity;
-        for (k, q) in world.iter().take(r.k_exec).enumerate() {
-            res.collisions.push(ctx.field.segment_collides(&prev, q, scene.uav_radius, r.check_step));
+        execute_prefix(&mut uav, &world, r.k_exec, r.dt, |k, prev, q| {
+            res.collisions.push(ctx.field.segment_collides(prev, q, scene.uav_radius, r.check_step));
             res.states.push(*q);
             let tk = t + (k + 1) as f32 * r.dt;
             res.target.push(track.pos(track.index_at(tk)));
-            let v = (q - prev) / r.dt;
-            uav.acceleration = (v - prev_v) / r.dt;
-            prev_v = v;
-            prev = *q;
-        }
-        uav.position = prev;
-        uav.velocity = prev_v;
+        });
         if opts.record_plans {
             res.plans.push(world.clone());
         }

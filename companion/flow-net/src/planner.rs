@@ -298,6 +298,12 @@ impl FlowPlanner {
         })
     }
 
+    /// The same sampler with the initial noise at temperature `scale` (see `SamplerConfig::noise_scale`).
+    pub fn with_noise_scale(mut self, scale: f32) -> Self {
+        self.config.noise_scale = scale;
+        self
+    }
+
     /// Same network with another sampler configuration (e.g. embedded RSEPSS).
     pub fn with_config(mut self, config: SamplerConfig) -> Self {
         self.config = config;

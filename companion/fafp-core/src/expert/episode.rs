@@ -12,7 +12,7 @@ use super::timing::DynLimits;
 use super::PlannerKind;
 use crate::mission::Mission;
 use crate::rng::{hash_str, Rng};
-use crate::rollout::{observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
+use crate::rollout::{execute_prefix, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -145,21 +145,12 @@ fn label_state(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: Pl
     (rec, ok)
 }
 
-/// Execute the first K_exec waypoints of `world` as `run_episode` does (finite-difference state);
-/// true when a segment hits an obstacle.
+/// Execute the first K_exec waypoints of `world` as `run_episode` does; true when a segment hits
+/// an obstacle.
 fn execute(ctx: &EpisodeContext, mission: &Mission, uav: &mut UavState, world: &[Vec3]) -> bool {
     let r = &mission.rollout;
-    let (mut prev, mut prev_v) = (uav.position, uav.velocity);
     let mut hit = false;
-    for q in world.iter().take(r.k_exec) {
-        hit |= ctx.field.segment_collides(&prev, q, ctx.scene.uav_radius, r.check_step);
-        let v = (q - prev) / r.dt;
-        uav.acceleration = (v - prev_v) / r.dt;
-        prev_v = v;
-        prev = *q;
-    }
-    uav.position = prev;
-    uav.velocity = prev_v;
+    execute_prefix(uav, world, r.k_exec, r.dt, |_, a, b| hit |= ctx.field.segment_collides(a, b, ctx.scene.uav_radius, r.check_step));
     hit
 }
 

@@ -5,17 +5,21 @@
 //!   over an 8 m crop a tree's ring at flight height holds only a handful of points, so a waypoint
 //!   0.6 m from every sample can still be inside the trunk (measured: `ours` touched an obstacle in
 //!   51 of 60 `fcitl_id_forest_medium` bench episodes with points, see docs/BENCHMARKS.md).
-//! - [`Geometry::Cylinders`] (default): signed distance to the vertical cylinders fitted to the
-//!   samples ([`crate::planners::cylinder_fit`], the geometry Future-MPC plans against; covering
-//!   radii over-approximate the surface), negative inside, with the outward surface normal.
-use crate::planners::cylinder_fit::{fit_cylinders, Cylinder};
+//! - [`Geometry::Cylinders`]: signed distance to the vertical cylinders fitted to the samples
+//!   ([`crate::planners::cylinder_fit`], the geometry Future-MPC plans against; covering radii
+//!   over-approximate the surface), negative inside, with the outward surface normal. A wall is
+//!   tiled by 1 m cylinders whose radius reaches ≈ 0.35 m beyond a 0.3 m wall's face.
+//! - [`Geometry::Capsules`] (default): the same pieces, each covered by the tighter of its cylinder
+//!   and a capsule along its principal axis, so a wall tile is as thick as the wall's samples.
+use crate::planners::cylinder_fit::{fit_capsules, fit_cylinders, Capsule, Cylinder};
 use crate::Vec3;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Geometry {
     Points,
-    #[default]
     Cylinders,
+    #[default]
+    Capsules,
 }
 
 impl Geometry {
@@ -23,6 +27,7 @@ impl Geometry {
         match s {
             "points" => Some(Geometry::Points),
             "cylinders" => Some(Geometry::Cylinders),
+            "capsules" => Some(Geometry::Capsules),
             _ => None,
         }
     }
@@ -77,11 +82,21 @@ impl Clearance for Cylinders {
     }
 }
 
+pub struct Capsules(pub Vec<Capsule>);
+
+impl Clearance for Capsules {
+    fn nearest(&self, q: &Vec3) -> Option<(f32, Vec3)> {
+        // A capsule's surface near q is the cylinder around q's nearest axis point.
+        self.0.iter().map(|c| cylinder_sd(&c.local_cylinder(q), q)).min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+}
+
 /// The clearance model of `geometry` over `obstacles` (ego frame; `ground_z` = ground height there).
 pub fn build<'a>(obstacles: &'a [Vec3], ground_z: f32, geometry: Geometry) -> Box<dyn Clearance + 'a> {
     match geometry {
         Geometry::Points => Box::new(Points(obstacles)),
         Geometry::Cylinders => Box::new(Cylinders(fit_cylinders(obstacles, ground_z))),
+        Geometry::Capsules => Box::new(Capsules(fit_capsules(obstacles, ground_z))),
     }
 }
 
@@ -123,8 +138,24 @@ mod tests {
     }
 
     #[test]
+    fn the_capsule_normal_is_the_gradient_of_the_distance() {
+        let one = Capsules(vec![Capsule { a: [0.0, 0.0], b: [2.0, 1.0], r: 0.2, z0: f32::NEG_INFINITY, z1: 3.0 }]);
+        let mut rng = crate::rng::Rng::new(5);
+        for _ in 0..500 {
+            let q = Vec3::new(rng.uniform_f32(-2.0, 4.0), rng.uniform_f32(-2.0, 3.0), rng.uniform_f32(-1.0, 5.0));
+            let (d, n) = one.nearest(&q).unwrap();
+            let (d2, _) = one.nearest(&(q + n * 1e-2)).unwrap();
+            assert!(d2 >= d + 0.5e-2, "a step along the normal must raise clearance: {d} -> {d2} at {q:?}");
+        }
+        let (d, n) = one.nearest(&Vec3::new(1.0, 1.5, 1.0)).unwrap();
+        // Distance from (1, 1.5) to the line through (0,0)-(2,1) is 2/sqrt(5) ≈ 0.894.
+        assert!((d - (0.894 - 0.2)).abs() < 1e-3 && n.y > 0.8, "{d} {n:?}");
+    }
+
+    #[test]
     fn empty_obstacles_have_no_nearest() {
         assert!(Points(&[]).nearest(&Vec3::zeros()).is_none());
         assert!(build(&[], -2.0, Geometry::Cylinders).nearest(&Vec3::zeros()).is_none());
+        assert!(build(&[], -2.0, Geometry::Capsules).nearest(&Vec3::zeros()).is_none());
     }
 }

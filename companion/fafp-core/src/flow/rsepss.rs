@@ -198,9 +198,10 @@ mod tests {
         }
     }
 
-    /// The same properties against fitted cylinders (signed distance, negative inside).
+    /// The same properties against fitted cylinders and capsules (signed distance, negative
+    /// inside), with trunks and a wall.
     #[test]
-    fn monotone_hinge_risk_against_cylinders() {
+    fn monotone_hinge_risk_against_fitted_shapes() {
         use super::super::clearance::{build, Geometry};
         let cfg = RsepssConfig::default();
         let mut rng = Rng::new(11);
@@ -216,13 +217,23 @@ mod tests {
                     }
                 }
             }
-            let model = build(&obs, -2.5, Geometry::Cylinders);
-            let (r, _) = rsepss_with(&t, model.as_ref(), Vec3::zeros(), &cfg).unwrap();
-            let h = |q: &Vec3| (cfg.d_safe - model.nearest(q).unwrap().0).max(0.0);
-            for j in 0..cfg.k_corr {
-                assert!(h(&r[j]) <= h(&t[j]) + 1e-5, "point {j}: {} > {}", h(&r[j]), h(&t[j]));
+            // A 0.3 m wall at a random angle.
+            let (wx, wy, wa) = (rng.uniform_f32(0.0, 4.0), rng.uniform_f32(-1.5, 1.5), rng.uniform_f32(0.0, 3.14));
+            for k in 0..20 {
+                for side in [-0.15f32, 0.15] {
+                    let s = k as f32 * 0.1 - 1.0;
+                    obs.push(Vec3::new(wx + s * wa.cos() - side * wa.sin(), wy + s * wa.sin() + side * wa.cos(), 0.0));
+                }
             }
-            assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
+            for geometry in [Geometry::Cylinders, Geometry::Capsules] {
+                let model = build(&obs, -2.5, geometry);
+                let (r, _) = rsepss_with(&t, model.as_ref(), Vec3::zeros(), &cfg).unwrap();
+                let h = |q: &Vec3| (cfg.d_safe - model.nearest(q).unwrap().0).max(0.0);
+                for j in 0..cfg.k_corr {
+                    assert!(h(&r[j]) <= h(&t[j]) + 1e-5, "{geometry:?} point {j}: {} > {}", h(&r[j]), h(&t[j]));
+                }
+                assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
+            }
         }
     }
 }

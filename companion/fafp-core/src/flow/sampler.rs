@@ -64,18 +64,23 @@ pub struct SamplerConfig {
     pub safety: Safety,
     /// Obstacle geometry of the safety mechanism.
     pub geometry: Geometry,
+    /// Temperature of the initial noise: x0 = mean + scale · std ⊙ ε. 1 is the paper's x0 ~ N(0, I)
+    /// in the normalised space (the default everywhere); smaller values are a diagnostic
+    /// (`companion bench --noise-scale`) that separates what the sampled noise contributes from
+    /// what the network's mean path does.
+    pub noise_scale: f32,
 }
 
 impl Default for SamplerConfig {
     fn default() -> Self {
-        SamplerConfig { steps: 12, safety: Safety::None, geometry: Geometry::default() }
+        SamplerConfig { steps: 12, safety: Safety::None, geometry: Geometry::default(), noise_scale: 1.0 }
     }
 }
 
-/// Deterministic initial noise x0 for one replan (noise seed × replan index).
-pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput) -> Vec<Vec3> {
+/// Deterministic initial noise x0 for one replan (noise seed × replan index), at temperature `scale`.
+pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput, scale: f32) -> Vec<Vec3> {
     let mut rng = Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64]);
-    let std = den.noise_std(input.horizon);
+    let std: Vec<Vec3> = den.noise_std(input.horizon).iter().map(|s| s * scale).collect();
     den.noise_mean(input.horizon)
         .iter()
         .zip(&std)
@@ -143,7 +148,7 @@ impl SamplerConfig {
 /// Sample one trajectory (H ego waypoints). The denoiser must already be conditioned on `input`.
 pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig) -> Result<Vec<Vec3>> {
     let steps = cfg.steps.max(1);
-    let mut x = initial_noise(den, input);
+    let mut x = initial_noise(den, input, cfg.noise_scale);
     let obs = input.obstacles;
     if !obs.iter().all(|o| o.iter().all(|v| v.is_finite())) {
         return Err(crate::error::CoreError::InvalidInput("sampler: non-finite obstacle point".into()));
@@ -278,7 +283,7 @@ mod tests {
     fn embedded_rsepss_clears_the_prefix_that_plain_sampling_hits() {
         let obs = [Vec3::new(1.5, 0.2, 0.0)];
         let plain = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
-        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points }).unwrap());
+        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
         assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
         assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
     }
@@ -302,7 +307,7 @@ mod tests {
     fn baselines_run_and_stay_finite() {
         let obs = [Vec3::new(1.5, 0.2, 0.0), Vec3::new(3.0, -0.3, 0.0)];
         for safety in [Safety::SafeFlow(CbfConfig::default()), Safety::SafeFlowMatcher(CbfConfig::default()), Safety::PostHoc(RsepssConfig::default())] {
-            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points }).unwrap());
+            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
             assert_eq!(t.len(), 64);
             assert!(t.iter().all(|p| p.iter().all(|x| x.is_finite())));
         }
