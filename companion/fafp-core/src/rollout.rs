@@ -264,6 +264,14 @@ pub fn execute_prefix(uav: &mut UavState, world: &[Vec3], k_exec: usize, dt: f32
     uav.velocity = prev_v;
 }
 
+/// The benchmark's fallback after a failed replan: the last plan past its executed prefix, padded
+/// with its last point (or the UAV's position when there is none).
+pub fn continue_plan(last: &[Vec3], uav: &UavState, k_exec: usize, horizon: usize) -> Vec<Vec3> {
+    let mut f: Vec<Vec3> = last.iter().skip(k_exec).copied().collect();
+    f.resize(horizon, *f.last().unwrap_or(&uav.position));
+    f
+}
+
 pub fn run_episode(
     ctx: &EpisodeContext,
     mission: &Mission,
@@ -295,9 +303,7 @@ pub fn run_episode(
                 // Safe behaviour: continue the last valid plan, else hold position.
                 res.planner_failures += 1;
                 res.first_failure.get_or_insert_with(|| format!("replan {replan}: {e}"));
-                let mut f: Vec<Vec3> = fallback.iter().skip(r.k_exec).copied().collect();
-                f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
-                f
+                continue_plan(&fallback, &uav, r.k_exec, r.horizon)
             }
         };
         execute_prefix(&mut uav, &world, r.k_exec, r.dt, |k, prev, q| {

@@ -12,7 +12,7 @@ use super::timing::DynLimits;
 use super::PlannerKind;
 use crate::mission::Mission;
 use crate::rng::{hash_str, Rng};
-use crate::rollout::{execute_prefix, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
+use crate::rollout::{continue_plan, execute_prefix, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -154,14 +154,6 @@ fn execute(ctx: &EpisodeContext, mission: &Mission, uav: &mut UavState, world: &
     hit
 }
 
-/// The benchmark's fallback: continue the last plan past the executed prefix, else hold.
-fn continue_plan(last: &[Vec3], uav: &UavState, mission: &Mission) -> Vec<Vec3> {
-    let r = &mission.rollout;
-    let mut f: Vec<Vec3> = last.iter().skip(r.k_exec).copied().collect();
-    f.resize(r.horizon, *f.last().unwrap_or(&uav.position));
-    f
-}
-
 fn start_state(ctx: &EpisodeContext) -> (UavState, f32) {
     let s = &ctx.scene.uav_start;
     (UavState { position: Vec3::from(s.position), velocity: Vec3::from(s.velocity), acceleration: Vec3::zeros() }, s.yaw)
@@ -181,7 +173,7 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
         yaw = obs.frame.yaw;
         let (rec, plan) = label_state(ctx, mission, scene_id, kind, planner.as_mut(), cfg, clock, replan, &uav, &obs, i_now);
         out.push(rec);
-        let world = plan.unwrap_or_else(|| continue_plan(&fallback, &uav, mission));
+        let world = plan.unwrap_or_else(|| continue_plan(&fallback, &uav, r.k_exec, r.horizon));
         let hit = execute(ctx, mission, &mut uav, &world);
         fallback = world;
         if hit {
@@ -211,7 +203,7 @@ pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
         }
         let world = match predict_and_plan(mission, &obs, driver, predictor, replan, 0.0) {
             Ok(p) => p.iter().map(|q| obs.frame.point_to_world(q)).collect(),
-            Err(_) => continue_plan(&fallback, &uav, mission),
+            Err(_) => continue_plan(&fallback, &uav, r.k_exec, r.horizon),
         };
         execute(ctx, mission, &mut uav, &world);
         fallback = world;
