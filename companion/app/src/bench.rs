@@ -6,6 +6,7 @@ use crate::registry;
 use crate::report::{self, EpisodeRow};
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use fafp_core::contact_diagnosis::{diagnose, Cause, Contact};
 use fafp_core::metrics::episode_metrics;
 use fafp_core::mission::Mission;
 use fafp_core::rollout::{run_episode, EpisodeContext, RolloutOptions};
@@ -52,6 +53,11 @@ pub struct BenchArgs {
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
+    /// Also write contacts.csv and contacts.md: every collided step with its cause: `fallback`
+    /// (rejected plan), `unseen` (no obstacle sample near the contact), `model` (the fitted
+    /// geometry said clear) or `repair` (the model saw the violation; the repair left it).
+    #[arg(long)]
+    pub contacts: bool,
 }
 
 pub struct Group {
@@ -104,10 +110,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: false };
-    let rows: Vec<EpisodeRow> = jobs
+    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: a.contacts };
+    let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()
-        .map(|&(g, e)| -> Result<Vec<EpisodeRow>> {
+        .map(|&(g, e)| -> Result<Vec<(EpisodeRow, Vec<ContactRow>)>> {
             let gr = &groups[g];
             let scene = &gr.scenes[e];
             let ctx = EpisodeContext::new(scene);
@@ -118,7 +124,17 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 let mut planner = registry::make_planner_with(method, a.noise_scale)?;
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
-                out.push(EpisodeRow {
+                let contacts = if a.contacts {
+                    let (geometry, d_safe) = registry::safety_model(method);
+                    let r = &gr.mission.rollout;
+                    diagnose(&res, &ctx.field, r.k_exec, r.check_step, geometry, d_safe)
+                        .into_iter()
+                        .map(|c| ContactRow { split: gr.mission.split.as_str().to_string(), group: gr.mission.name.clone(), episode: scene.episode, method: method.clone(), contact: c })
+                        .collect()
+                } else {
+                    vec![]
+                };
+                let row = EpisodeRow {
                     split: gr.mission.split.as_str().to_string(),
                     group: gr.mission.name.clone(),
                     episode: scene.episode,
@@ -128,7 +144,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     collided: res.collisions.iter().any(|c| *c),
                     planner_failures: res.planner_failures,
                     first_failure: res.first_failure.clone(),
-                });
+                };
+                out.push((row, contacts));
                 bar.inc(1);
             }
             Ok(out)
@@ -138,13 +155,60 @@ pub fn run(a: BenchArgs) -> Result<()> {
         .flatten()
         .collect();
     bar.finish_and_clear();
+    let (rows, contacts): (Vec<EpisodeRow>, Vec<Vec<ContactRow>>) = results.into_iter().unzip();
+    let contacts: Vec<ContactRow> = contacts.into_iter().flatten().collect();
     let wall = started.elapsed().as_secs_f64();
     let skips: Vec<(String, usize, usize)> = groups.iter().map(|g| (g.mission.name.clone(), g.scenes.len(), g.skipped.len())).collect();
     let skip_reasons: Vec<(String, usize, String)> = groups.iter().flat_map(|g| g.skipped.iter().map(|(c, r)| (g.mission.name.clone(), *c, r.clone()))).collect();
     let rep = report::Report::build(&rows, &a.methods, &skips, a.resamples);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     rep.write(&a.out, &rows, wall, &std::env::args().collect::<Vec<_>>().join(" "), a.future_bias, &skip_reasons)?;
+    if a.contacts {
+        write_contacts(&a.out, &contacts, &a.methods)?;
+    }
     println!("{}", rep.markdown());
     eprintln!("wrote {}/summary.json, tables.md, episodes.csv, meta.json in {wall:.1} s", a.out.display());
+    Ok(())
+}
+
+/// One diagnosed contact of one episode.
+pub struct ContactRow {
+    pub split: String,
+    pub group: String,
+    pub episode: usize,
+    pub method: String,
+    pub contact: Contact,
+}
+
+/// contacts.csv (one row per collided step) and contacts.md (per split and method: collided steps
+/// and episodes by cause; an episode counts under the cause of its first contact).
+fn write_contacts(out: &std::path::Path, contacts: &[ContactRow], methods: &[String]) -> Result<()> {
+    let mut csv = String::from("split,group,episode,method,step,replan,x,y,z,true_clearance,model_clearance,waypoint_model_clearance,step_length,nearest_sample,cause\n");
+    for r in contacts {
+        let c = &r.contact;
+        csv += &format!(
+            "{},{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{}\n",
+            r.split, r.group, r.episode, r.method, c.step, c.replan, c.point.x, c.point.y, c.point.z, c.true_clearance, c.model_clearance, c.waypoint_model_clearance, c.step_length, c.nearest_sample, c.cause.as_str()
+        );
+    }
+    std::fs::write(out.join("contacts.csv"), csv).with_context(|| format!("writing {}/contacts.csv", out.display()))?;
+    let mut md = String::from("| split | method | collided steps | episodes | fallback | unseen | model | repair |\n|---|---|---|---|---|---|---|---|\n");
+    for split in ["id", "ood"] {
+        for m in methods {
+            let rows: Vec<&ContactRow> = contacts.iter().filter(|r| r.split == split && &r.method == m).collect();
+            let mut first: std::collections::BTreeMap<(&str, usize), Cause> = Default::default();
+            for r in &rows {
+                first.entry((r.group.as_str(), r.episode)).or_insert(r.contact.cause);
+            }
+            let by = |c: Cause| {
+                let steps = rows.iter().filter(|r| r.contact.cause == c).count();
+                let eps = first.values().filter(|x| **x == c).count();
+                format!("{steps} ({eps})")
+            };
+            md += &format!("| {split} | {m} | {} | {} | {} | {} | {} | {} |\n", rows.len(), first.len(), by(Cause::Fallback), by(Cause::Unseen), by(Cause::Model), by(Cause::Repair));
+        }
+    }
+    md += "\nCells: collided steps (episodes whose first contact had that cause). Causes: fafp_core::contact_diagnosis.\n";
+    std::fs::write(out.join("contacts.md"), md).with_context(|| format!("writing {}/contacts.md", out.display()))?;
     Ok(())
 }

@@ -43,6 +43,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         predictor: a.predictor.clone(),
         resamples: a.resamples,
         noise_scale: a.noise_scale,
+        contacts: a.contacts,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

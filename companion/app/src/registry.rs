@@ -11,13 +11,20 @@ use fafp_core::rollout::{Planner, Predictor};
 /// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
 /// clearance to capsules fitted to the obstacle samples; `*-points` to the raw samples and
 /// `*-cylinders` to covering cylinders (the obstacle-geometry ablations, docs/BENCHMARKS.md).
-const SAFE_FLOW: [&str; 12] = [
+/// `*-segments`: RSEPSS also scores the segments between prefix points (`RsepssConfig::segments`).
+const SAFE_FLOW: [&str; 14] = [
+    "ours-segments", "flow-posthoc-segments",
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
     "ours-cylinders", "flow-posthoc-cylinders", "safeflow-cylinders", "safeflowmatcher-cylinders",
 ];
 
 fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
+    let (name, segments) = match name.strip_suffix("-segments") {
+        Some(b) => (b, true),
+        None => (name, false),
+    };
+    let rsepss = RsepssConfig { segments, ..Default::default() };
     let (base, geometry) = if let Some(b) = name.strip_suffix("-points") {
         (b, Geometry::Points)
     } else if let Some(b) = name.strip_suffix("-cylinders") {
@@ -26,13 +33,25 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
         (name, Geometry::Capsules)
     };
     let safety = match base {
-        "ours" => Some(Safety::Embedded(RsepssConfig::default())),
-        "flow-posthoc" => Some(Safety::PostHoc(RsepssConfig::default())),
+        "ours" => Some(Safety::Embedded(rsepss)),
+        "flow-posthoc" => Some(Safety::PostHoc(rsepss)),
         "safeflow" => Some(Safety::SafeFlow(CbfConfig::default())),
         "safeflowmatcher" => Some(Safety::SafeFlowMatcher(CbfConfig::default())),
         _ => None,
     }?;
     Some((safety, geometry))
+}
+
+/// The geometry and clearance a method's safety mechanism enforces (for `bench --contacts`):
+/// RSEPSS d_safe / CBF d_safe for the flow methods, the fitted cylinders + 0.9 m for Future-MPC;
+/// methods without a safety mechanism are diagnosed against capsules and the RSEPSS d_safe.
+pub fn safety_model(name: &str) -> (Geometry, f32) {
+    match safety_of(name) {
+        Some((Safety::Embedded(r) | Safety::PostHoc(r), g)) => (g, r.d_safe),
+        Some((Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c), g)) => (g, c.d_safe),
+        _ if name == "future-mpc" => (Geometry::Cylinders, planners::future_mpc::FutureMpc::default().d_safe),
+        _ => (Geometry::Capsules, RsepssConfig::default().d_safe),
+    }
 }
 
 pub fn planner_names() -> Vec<&'static str> {

@@ -16,6 +16,7 @@
 //!
 //! World frame: ENU (x east, y north, z up), metres, f32. See docs/INTERFACES.md.
 
+pub mod contact_diagnosis;
 pub mod ego;
 pub mod error;
 pub mod expert;
@@ -30,6 +31,7 @@ pub mod predictor;
 pub mod rng;
 pub mod rollout;
 pub mod scene;
+pub mod smoothing;
 pub mod target_path;
 
 pub use error::{CoreError, Result};

@@ -144,6 +144,10 @@ pub struct EpisodeResult {
     pub first_failure: Option<String>,
     /// World-frame plans, when recorded.
     pub plans: Vec<Vec<Vec3>>,
+    /// World-frame obstacle samples each replan's planner received, when plans are recorded.
+    pub observed_obstacles: Vec<Vec<Vec3>>,
+    /// Replan indices whose plan was rejected (the fallback ran instead).
+    pub failed_replans: Vec<usize>,
 }
 
 /// Check a plan: exactly `horizon` finite waypoints.
@@ -302,6 +306,7 @@ pub fn run_episode(
             Err(e) => {
                 // Safe behaviour: continue the last valid plan, else hold position.
                 res.planner_failures += 1;
+                res.failed_replans.push(replan);
                 res.first_failure.get_or_insert_with(|| format!("replan {replan}: {e}"));
                 continue_plan(&fallback, &uav, r.k_exec, r.horizon)
             }
@@ -314,6 +319,7 @@ pub fn run_episode(
         });
         if opts.record_plans {
             res.plans.push(world.clone());
+            res.observed_obstacles.push(obs.obstacles.iter().map(|q| frame.point_to_world(q)).collect());
         }
         fallback = world;
     }

@@ -232,6 +232,14 @@ pub struct PlanningCfg {
     /// (m): consecutive plans then join without a setpoint jump. 0 = always from the measured state.
     #[serde(default = "d_replan_from_plan")]
     pub replan_from_plan_within_m: f32,
+    /// Clearance-preserving smoothing of each plan before it is streamed (gradient steps on its
+    /// squared accelerations, first segment continuing the measured velocity; no move below the
+    /// RSEPSS d_safe + `clearance_margin_m`): `fafp_core::smoothing`. 0 = stream the plan as sampled.
+    #[serde(default = "d_smooth_iterations")]
+    pub smooth_iterations: usize,
+    /// Farthest a smoothed waypoint may end from the sampled one (m).
+    #[serde(default = "d_smooth_max_shift")]
+    pub smooth_max_shift_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -279,6 +287,21 @@ pub struct SetpointCfg {
     /// the permission (CAP_SYS_NICE / rtprio limit) it runs at normal priority and says so once.
     #[serde(default = "d_rt_prio")]
     pub realtime_priority: u8,
+    /// Where the vehicle (and its forward sensor) points while following a plan: `travel` = toward
+    /// the plan's position `yaw_lookahead_s` ahead (the 90° lidar then sees what the vehicle flies
+    /// into), `target` = toward the target. Holds and take-off always face the target.
+    #[serde(default = "d_yaw_mode")]
+    pub yaw_mode: YawMode,
+    /// Look-ahead of `travel` (s); closer than 0.5 m of travel → face the target.
+    #[serde(default = "d_yaw_lookahead")]
+    pub yaw_lookahead_s: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum YawMode {
+    Travel,
+    Target,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -329,6 +352,10 @@ fn d_reconnect_max() -> u64 { 500 }
 fn d_min_period() -> f64 { 0.2 }
 fn d_clearance_margin() -> f32 { 0.0 }
 fn d_replan_from_plan() -> f32 { 0.0 }
+fn d_smooth_iterations() -> usize { 30 }
+fn d_yaw_mode() -> YawMode { YawMode::Travel }
+fn d_yaw_lookahead() -> f64 { 1.0 }
+fn d_smooth_max_shift() -> f32 { 0.5 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -436,6 +463,13 @@ impl CompanionConfig {
         nonneg("planning.min_period_s", self.planning.min_period_s)?;
         nonneg("planning.clearance_margin_m", self.planning.clearance_margin_m as f64)?;
         nonneg("planning.replan_from_plan_within_m", self.planning.replan_from_plan_within_m as f64)?;
+        if !(self.setpoint.yaw_lookahead_s > 0.0 && self.setpoint.yaw_lookahead_s <= 10.0) {
+            return Err(field_err("setpoint.yaw_lookahead_s", "must be in (0, 10] s"));
+        }
+        nonneg("planning.smooth_max_shift_m", self.planning.smooth_max_shift_m as f64)?;
+        if self.planning.smooth_iterations > 1000 {
+            return Err(field_err("planning.smooth_iterations", "must be <= 1000"));
+        }
         pos("inputs.target_stale_s", self.inputs.target_stale_s)?;
         pos("inputs.lidar_stale_s", self.inputs.lidar_stale_s)?;
         pos("inputs.point_buffer_s", self.inputs.point_buffer_s)?;

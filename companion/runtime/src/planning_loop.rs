@@ -11,6 +11,8 @@ use crate::timed_plan::TimedPlan;
 use fafp_core::mission::Mission;
 use fafp_core::perception::PointIndex;
 use fafp_core::rollout::{observe, predict_and_plan, Planner, Predictor, UavState};
+use fafp_core::flow::clearance::{self, Geometry};
+use fafp_core::smoothing::{self, SmoothConfig};
 use fafp_core::Vec3;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
@@ -24,6 +26,8 @@ pub struct Planning {
     pub min_period_s: f64,
     /// See `PlanningCfg::replan_from_plan_within_m`.
     pub replan_from_plan_within_m: f32,
+    /// See `PlanningCfg::smooth_iterations` (`iterations` 0 = off).
+    pub smooth: SmoothConfig,
 }
 
 /// The state a replan starts from: the current plan's state at `now` when the vehicle is within
@@ -99,6 +103,12 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         match result {
             Ok(ego) => {
                 drop(rep);
+                let ego = if p.smooth.iterations > 0 {
+                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::Capsules);
+                    smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
+                } else {
+                    ego
+                };
                 seq += 1;
                 let mut pts = Vec::with_capacity(ego.len() + 1);
                 pts.push(uav.position);

@@ -21,7 +21,9 @@ use crate::planning_loop::{self, Planning};
 use crate::shared::{lock, Report, Shared};
 use crate::{monitor, streamer, zenoh_io};
 use fafp_core::mission::Mission;
+use fafp_core::flow::rsepss::RsepssConfig;
 use fafp_core::rollout::{Planner, Predictor};
+use fafp_core::smoothing::SmoothConfig;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -83,6 +85,12 @@ impl Companion {
             period_s: period,
             min_period_s: cfg.planning.min_period_s,
             replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
+            smooth: SmoothConfig {
+                iterations: cfg.planning.smooth_iterations,
+                max_shift: cfg.planning.smooth_max_shift_m,
+                min_clearance: RsepssConfig::default().d_safe + cfg.planning.clearance_margin_m,
+                ..Default::default()
+            },
         };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));

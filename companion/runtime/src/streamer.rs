@@ -2,7 +2,7 @@
 //! SET_POSITION_TARGET_LOCAL_NED per tick, on absolute deadlines (no drift; an overrun re-anchors).
 //! It only copies values out of the shared state, so planning can never block it.
 use crate::codec::track::TrackObs;
-use crate::config::{CompanionConfig, SetpointCfg};
+use crate::config::{CompanionConfig, SetpointCfg, YawMode};
 use crate::frames::vec_enu_to_ned;
 use crate::inputs::Staleness;
 use crate::mavlink_link::{self, Link};
@@ -25,11 +25,19 @@ pub struct Selector {
     hold: Option<(Vec3, f64)>,
     yaw: f32,
     was_following: bool,
+    /// `Some(look-ahead s)` = face the direction of travel while following a plan.
+    travel_lookahead: Option<f64>,
 }
 
 impl Selector {
     pub fn new(initial_yaw: f32) -> Self {
-        Selector { hold: None, yaw: initial_yaw, was_following: false }
+        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None }
+    }
+
+    /// Face the plan's position `lookahead_s` ahead while following (`YawMode::Travel`).
+    pub fn facing_travel(mut self, lookahead_s: f64) -> Self {
+        self.travel_lookahead = Some(lookahead_s);
+        self
     }
 
     /// Returns the setpoint (None = send nothing) and the hold reason when holding in `Follow`.
@@ -75,7 +83,14 @@ impl Selector {
                 match (reason, sample) {
                     (None, Some((_, s))) => {
                         self.hold = None;
-                        let yaw = face(&s.position, &mut self.yaw);
+                        let ahead = self.travel_lookahead.and_then(|la| plan.and_then(|pl| pl.sample((now + la).min(pl.end_time()))));
+                        let yaw = match ahead {
+                            Some(a) if (a.position - s.position).xy().norm() > 0.5 => {
+                                self.yaw = yaw_toward(&s.position, &a.position, self.yaw);
+                                self.yaw
+                            }
+                            _ => face(&s.position, &mut self.yaw),
+                        };
                         (Some(Setpoint { position: s.position, velocity: s.velocity, acceleration: s.acceleration, yaw, source: Source::Plan }), None)
                     }
                     _ => {
@@ -124,7 +139,10 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
     let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
     let limits = clamp_limits(&cfg.setpoint, &mission);
     let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);
-    let mut selector = Selector::new(0.0);
+    let mut selector = match cfg.setpoint.yaw_mode {
+        YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
+        YawMode::Target => Selector::new(0.0),
+    };
     let mut next_hb = 0.0f64;
     let mut deadline = Instant::now();
     loop {
@@ -240,5 +258,25 @@ mod tests {
         let (sp, _) = s.select(10.0, Desired::Hold(Vec3::zeros()), None, None, Vec3::zeros(), Some(&t));
         assert!((sp.unwrap().yaw - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
         assert_eq!(s.select(10.0, Desired::Nothing, None, None, Vec3::zeros(), None).0, None);
+    }
+
+    #[test]
+    fn travel_yaw_faces_the_plan_ahead_and_the_target_when_slow() {
+        // The plan runs along +x (1 m/s); the target is due north.
+        let t = TrackObs { stamp: 10.0, position: Vec3::new(0.0, 10.0, 2.5), velocity: Vec3::zeros(), id: 0 };
+        let mut s = Selector::new(0.0).facing_travel(1.0);
+        let p = plan(9.0);
+        s.select(9.0, Desired::Follow, Some(&p), None, Vec3::new(0.0, 0.0, 2.5), Some(&t));
+        let (sp, _) = s.select(10.0, Desired::Follow, Some(&p), None, Vec3::new(1.0, 0.0, 2.5), Some(&t));
+        assert!(sp.unwrap().yaw.abs() < 1e-6, "faces +x, the direction of travel");
+        let mut target_mode = Selector::new(0.0);
+        target_mode.select(9.0, Desired::Follow, Some(&p), None, Vec3::new(0.0, 0.0, 2.5), Some(&t));
+        let (sp, _) = target_mode.select(10.0, Desired::Follow, Some(&p), None, Vec3::new(1.0, 0.0, 2.5), Some(&t));
+        let want = (10.0f32).atan2(-1.0);
+        assert!((sp.unwrap().yaw - want).abs() < 1e-5, "target mode faces the target");
+        // A plan that barely moves (0.1 m/s → 0.1 m in the look-ahead): face the target.
+        let slow = TimedPlan { seq: 2, t0: 9.5, dt: 0.2, points: (0..65).map(|k| Vec3::new(1.0 + 0.02 * k as f32, 0.0, 2.5)).collect(), latency_s: 0.0 };
+        let (sp, _) = s.select(10.0, Desired::Follow, Some(&slow), None, Vec3::new(1.0, 0.0, 2.5), Some(&t));
+        assert!(sp.unwrap().yaw > 1.0, "slow plan → toward the target (yaw {})", sp.unwrap().yaw);
     }
 }

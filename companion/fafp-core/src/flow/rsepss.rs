@@ -30,12 +30,28 @@ pub struct RsepssConfig {
     pub smooth_weight: f32,
     /// Largest move of one point in one projection (m).
     pub step_cap: f32,
+    /// Also measure each prefix point's clearance along the segment that reaches it from the
+    /// previous point (the anchor for the first), sampled ≤ `SEGMENT_STEP` apart; a point is then
+    /// moved along the outward direction at the segment's worst sample. Our extension (the paper
+    /// scores points only): at 7 m/s a 0.2 s step is 1.4 m, and chords between clear waypoints cut
+    /// wall ends (`bench --contacts`, docs/BENCHMARKS.md "Session 5"). False = the paper's points.
+    pub segments: bool,
 }
+
+/// Sample spacing along a segment for `RsepssConfig::segments` (m).
+pub const SEGMENT_STEP: f32 = 0.2;
 
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80 }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false }
+    }
+}
+
+impl RsepssConfig {
+    /// The paper's configuration with segment-aware clearance (what `ours` runs).
+    pub fn segment_aware() -> Self {
+        RsepssConfig { segments: true, ..Default::default() }
     }
 }
 
@@ -80,11 +96,31 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
     if model.nearest(&anchor).is_none() || k == 0 {
         return Ok((out, rep));
     }
-    let risk = |q: &Vec3, j: usize| weight(j) * (cfg.d_trigger - clearance(q)).max(0.0);
-    rep.max_risk_before = (0..k).map(|j| risk(&out[j], j)).fold(0.0, f32::max);
+    // (clearance, outward direction, segment parameter of the worst sample) of point j reached from
+    // `prev`: the point alone, or with its incoming segment when `segments` is on.
+    let worst = |prev: &Vec3, q: &Vec3| -> Option<(f32, Vec3, f32)> {
+        let (d, u) = model.nearest(q)?;
+        let mut best = (d, u, 1.0f32);
+        if cfg.segments {
+            let n = ((q - prev).norm() / SEGMENT_STEP).ceil() as usize;
+            for i in 1..n {
+                let s = i as f32 / n as f32;
+                if let Some((ds, us)) = model.nearest(&(prev + (q - prev) * s)) {
+                    if ds < best.0 {
+                        best = (ds, us, s);
+                    }
+                }
+            }
+        }
+        Some(best)
+    };
+    let prev_of = |out: &[Vec3], j: usize| if j == 0 { anchor } else { out[j - 1] };
+    let clear_j = |out: &[Vec3], j: usize| worst(&prev_of(out, j), &out[j]).map_or(f32::INFINITY, |w| w.0);
+    let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger - clear_j(out, j)).max(0.0);
+    rep.max_risk_before = (0..k).map(|j| risk_j(&out, j)).fold(0.0, f32::max);
     let mut moved = vec![false; k];
     for _ in 0..cfg.iterations {
-        let scored: Vec<(f32, usize)> = (0..k).map(|j| (risk(&out[j], j), j)).collect();
+        let scored: Vec<(f32, usize)> = (0..k).map(|j| (risk_j(&out, j), j)).collect();
         if scored.iter().all(|(r, _)| *r <= 0.0) {
             break;
         }
@@ -102,14 +138,18 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         sel.sort_unstable();
         for j in sel {
             let q = out[j];
-            let Some((d, u)) = model.nearest(&q) else { continue };
+            let prev = prev_of(&out, j);
+            let Some((d, u, at)) = worst(&prev, &q) else { continue };
             if d >= cfg.d_safe {
                 continue;
             }
-            let mut eta = (cfg.d_safe - d).min(cfg.step_cap);
+            // Moving the end point by η moves a segment sample at parameter s by s·η.
+            let mut eta = ((cfg.d_safe - d) / at.max(0.25)).min(cfg.step_cap);
+            let d_point = clearance(&q);
             for _ in 0..5 {
                 let cand = q + u * eta;
-                if clearance(&cand) >= d {
+                let ok = clearance(&cand) >= d_point && (!cfg.segments || worst(&prev, &cand).map_or(true, |w| w.0 >= d));
+                if ok {
                     out[j] = cand;
                     moved[j] = true;
                     break;
@@ -131,7 +171,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         }
     }
     rep.moved_points = moved.iter().filter(|m| **m).count();
-    rep.max_risk_after = (0..k).map(|j| risk(&out[j], j)).fold(0.0, f32::max);
+    rep.max_risk_after = (0..k).map(|j| risk_j(&out, j)).fold(0.0, f32::max);
     Ok((out, rep))
 }
 
@@ -203,7 +243,14 @@ mod tests {
     #[test]
     fn monotone_hinge_risk_against_fitted_shapes() {
         use super::super::clearance::{build, Geometry};
-        let cfg = RsepssConfig::default();
+        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware()] {
+            monotone_against_fitted_shapes(&cfg);
+        }
+    }
+
+    fn monotone_against_fitted_shapes(cfg: &RsepssConfig) {
+        use super::super::clearance::{build, Geometry};
+        let cfg = *cfg;
         let mut rng = Rng::new(11);
         for _ in 0..200 {
             let t: Vec<Vec3> = (1..=64).map(|i| Vec3::new(0.4 * i as f32 + 0.1 * rng.normal() as f32, 0.3 * rng.normal() as f32, 0.1 * rng.normal() as f32)).collect();
@@ -235,5 +282,34 @@ mod tests {
                 assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
             }
         }
+    }
+
+    /// A straight prefix whose waypoints keep clear of a trunk but whose chord crosses it: the
+    /// paper's point scoring leaves it; segment scoring moves the end point until the chord clears,
+    /// and every point's own hinge risk still never rises.
+    #[test]
+    fn segment_scoring_clears_a_chord_through_a_trunk() {
+        use super::super::clearance::Cylinders;
+        use crate::planners::cylinder_fit::Cylinder;
+        let model = Cylinders(vec![Cylinder { cx: 1.0, cy: 0.0, r: 0.3, z0: f32::NEG_INFINITY, z1: 10.0 }]);
+        // Steps of 2 m: q_1 = (2, 0.95) etc.; the chord from the anchor passes the trunk at ~0.5 m from its axis.
+        let t: Vec<Vec3> = (1..=16).map(|i| Vec3::new(2.0 * i as f32, 0.95, 0.0)).collect();
+        let chord = |out: &[Vec3]| {
+            let (a, b) = (Vec3::zeros(), out[0]);
+            (0..=50).map(|i| model.nearest(&(a + (b - a) * (i as f32 / 50.0))).unwrap().0).fold(f32::INFINITY, f32::min)
+        };
+        let paper = RsepssConfig::default();
+        let (r, _) = rsepss_with(&t, &model, Vec3::zeros(), &paper).unwrap();
+        assert!(chord(&r) < 0.2, "the paper's point scoring leaves the chord at {}", chord(&r));
+        let cfg = RsepssConfig::segment_aware();
+        let (r, rep) = rsepss_with(&t, &model, Vec3::zeros(), &cfg).unwrap();
+        // Moving the end point along the sample's outward direction converges in a few steps; after
+        // the paper's 3 iterations the chord is within 0.1 m of d_safe (measured 0.555 m).
+        assert!(rep.triggered && chord(&r) >= cfg.d_safe - 0.1, "chord clearance {} after segment scoring", chord(&r));
+        let h = |q: &Vec3| (cfg.d_safe - model.nearest(q).unwrap().0).max(0.0);
+        for j in 0..cfg.k_corr {
+            assert!(h(&r[j]) <= h(&t[j]) + 1e-5);
+        }
+        assert_eq!(&r[cfg.k_corr..], &t[cfg.k_corr..]);
     }
 }

@@ -1,0 +1,130 @@
+//! Clearance-preserving smoothing of a plan for a real vehicle (used by `companion run`, not by the
+//! benchmark, which executes plans exactly as the paper does).
+//!
+//! Why: the sampled plans are kinematically rough. Over the first 8 segments (dt 0.2 s) of each FCITL
+//! plan the second differences were 2.0–5.8 m/s² RMS per flight (peaks near 19), against a vehicle
+//! that lags its velocity setpoint by ≈ 0.3 s. A plan's first segment also need not continue the
+//! vehicle's velocity, so every replan stepped the velocity setpoint. The vehicle drifted 0.3–0.8 m
+//! off each 0.8 s prefix (docs/BENCHMARKS.md, "Session 5").
+//!
+//! What: a few gradient steps on the summed squared second differences (acceleration·dt²) of
+//! `[p₋₁, p₀, q₁ … q_H]`. Here p₀ is the fixed start and p₋₁ = p₀ − v₀·dt makes the first segment
+//! continue the measured velocity. A point's move is kept only if it leaves its clearance at least
+//! min(its clearance before, `min_clearance`), so a smoothed point is never closer than d_safe to the
+//! obstacle model unless the plan already was. It also stays within `max_shift` of the planned point,
+//! so the plan's intent (which side of a tree) is kept.
+use crate::flow::clearance::Clearance;
+use crate::Vec3;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmoothConfig {
+    /// Gradient steps; 0 = off.
+    pub iterations: usize,
+    /// Step on the 4th-difference gradient; stable below 1/8.
+    pub step: f32,
+    /// Clearance a move may not cross below (m); the RSEPSS d_safe.
+    pub min_clearance: f32,
+    /// Largest distance a waypoint may end from where the planner put it (m).
+    pub max_shift: f32,
+}
+
+impl Default for SmoothConfig {
+    fn default() -> Self {
+        SmoothConfig { iterations: 0, step: 0.1, min_clearance: 0.6, max_shift: 0.5 }
+    }
+}
+
+/// `traj` = H waypoints at t0 + k·dt (k = 1..H) after the start `p0` moving at `v0`; same frame as
+/// `model`. Returns the smoothed H waypoints (the input unchanged when iterations = 0).
+pub fn smooth(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, model: &dyn Clearance, cfg: &SmoothConfig) -> Vec<Vec3> {
+    let h = traj.len();
+    if cfg.iterations == 0 || h < 2 || !(dt > 0.0) {
+        return traj.to_vec();
+    }
+    // pts[0] = p₋₁, pts[1] = p₀ (both fixed), pts[2..] = q₁..q_H.
+    let mut pts = Vec::with_capacity(h + 2);
+    pts.push(p0 - v0 * dt);
+    pts.push(p0);
+    pts.extend_from_slice(traj);
+    let clear = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    let n = pts.len();
+    let mut acc = vec![Vec3::zeros(); n];
+    for _ in 0..cfg.iterations {
+        // a_k for interior k; the free end has none.
+        for k in 1..n - 1 {
+            acc[k] = pts[k - 1] - pts[k] * 2.0 + pts[k + 1];
+        }
+        acc[0] = Vec3::zeros();
+        acc[n - 1] = Vec3::zeros();
+        let old = pts.clone();
+        for j in 2..n {
+            // ∂/∂p_j of ½Σ|a_k|² = a_{j-1} − 2a_j + a_{j+1}.
+            let next = if j + 1 < n { acc[j + 1] } else { Vec3::zeros() };
+            let g = acc[j - 1] - acc[j] * 2.0 + next;
+            let mut q = old[j] - g * cfg.step;
+            let from_plan = q - traj[j - 2];
+            if from_plan.norm() > cfg.max_shift {
+                q = traj[j - 2] + from_plan * (cfg.max_shift / from_plan.norm());
+            }
+            let before = clear(&old[j]);
+            if q.iter().all(|v| v.is_finite()) && clear(&q) >= before.min(cfg.min_clearance) {
+                pts[j] = q;
+            }
+        }
+    }
+    pts.split_off(2)
+}
+
+/// Root-mean-square second difference / dt² (m/s²) of `[p₀, traj…]`: how jagged a plan is.
+pub fn rms_acceleration(traj: &[Vec3], p0: Vec3, dt: f32) -> f32 {
+    let pts: Vec<Vec3> = std::iter::once(p0).chain(traj.iter().copied()).collect();
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let s: f32 = pts.windows(3).map(|w| (w[0] - w[1] * 2.0 + w[2]).norm_squared()).sum();
+    (s / (pts.len() - 2) as f32).sqrt() / (dt * dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::flow::clearance::{Cylinders, Points};
+    use crate::planners::cylinder_fit::Cylinder;
+    use crate::rng::Rng;
+
+    fn jagged(rng: &mut Rng) -> Vec<Vec3> {
+        (1..=32).map(|k| Vec3::new(0.6 * k as f32, 0.15 * rng.normal() as f32, 0.05 * rng.normal() as f32)).collect()
+    }
+
+    #[test]
+    fn smoother_plans_continue_the_start_velocity() {
+        let mut rng = Rng::new(5);
+        let t = jagged(&mut rng);
+        let cfg = SmoothConfig { iterations: 30, ..Default::default() };
+        let none = Points(&[]);
+        let s = smooth(&t, Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0), 0.2, &none, &cfg);
+        let (a0, a1) = (rms_acceleration(&t, Vec3::zeros(), 0.2), rms_acceleration(&s, Vec3::zeros(), 0.2));
+        assert!(a1 < 0.5 * a0, "acceleration rms {a0} -> {a1}");
+        assert!(s.iter().zip(&t).all(|(a, b)| (a - b).norm() <= cfg.max_shift + 1e-5));
+        let off = smooth(&t, Vec3::zeros(), Vec3::zeros(), 0.2, &none, &SmoothConfig::default());
+        assert_eq!(off, t, "0 iterations = unchanged");
+    }
+
+    #[test]
+    fn no_point_is_moved_below_the_clearance_floor() {
+        let mut rng = Rng::new(9);
+        let model = Cylinders(vec![
+            Cylinder { cx: 6.0, cy: 0.9, r: 0.4, z0: f32::NEG_INFINITY, z1: 10.0 },
+            Cylinder { cx: 12.0, cy: -0.8, r: 0.3, z0: f32::NEG_INFINITY, z1: 10.0 },
+        ]);
+        let cfg = SmoothConfig { iterations: 40, ..Default::default() };
+        for _ in 0..50 {
+            let t = jagged(&mut rng);
+            let s = smooth(&t, Vec3::zeros(), Vec3::new(2.0, 0.5 * rng.normal() as f32, 0.0), 0.2, &model, &cfg);
+            for (a, b) in t.iter().zip(&s) {
+                let (da, db) = (model.nearest(a).unwrap().0, model.nearest(b).unwrap().0);
+                assert!(db >= da.min(cfg.min_clearance) - 1e-5, "clearance {da} -> {db}");
+            }
+        }
+    }
+}
