@@ -16,7 +16,8 @@ NAMES = {"safeflow": "SafeFlow", "safeflowmatcher": "SafeFlowMatcher", "future-m
          "flow-vpred": "v-pred flow", "flow-posthoc": "adapter + post-hoc RSEPSS", "direct-chase": "direct-chase",
          "follow-prior": "follow prior (obstacle-blind; flow normalisation centre)",
          "ours-points": "ours, clearance to raw obstacle samples (geometry ablation)",
-         "ours-cylinders": "ours, clearance to covering cylinders (geometry ablation)"}
+         "ours-cylinders": "ours, clearance to covering cylinders (geometry ablation)",
+         "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, no neighbour spreading)"}
 PAPER = {
     ("id", "macro"): {"safeflow": [4.128, 5.622, 0.006, 103.116, 0.938, 0.933, 0.213], "safeflowmatcher": [6.042, 8.747, 0.000, 113.782, 0.740, 0.469, 0.046],
                       "future-mpc": [3.881, 3.534, 0.043, 27.555, 0.583, 0.583, 0.125], "ours": [4.365, 5.448, 0.000, 82.094, 0.960, 0.913, 0.300],
@@ -118,6 +119,9 @@ def main():
         if have(s, ["ours", "ours-cylinders"]):
             claim(f"(ours, not the paper's) {s.upper()}: capsule tiles (walls as thin as their samples) raise STT@8 over covering cylinders without raising CR.",
                   get(s, "ours", "STT@8") > get(s, "ours-cylinders", "STT@8") and get(s, "ours", "CR") <= get(s, "ours-cylinders", "CR"))
+        if have(s, ["ours", "ours-paper"]):
+            claim(f"(ours, not the paper's) {s.upper()}: segment scoring and neighbour spreading in RSEPSS lower CR vs the paper's point-only RSEPSS.",
+                  get(s, "ours", "CR") < get(s, "ours-paper", "CR"))
         if have(s, ["ours", "flow-posthoc"]):
             claim(f"{s.upper()}: embedding RSEPSS beats post-hoc repair on STT@8.", get(s, "ours", "STT@8") > get(s, "flow-posthoc", "STT@8"))
         if bias.get(s) and "ours" in bias[s] and "ours" in ours[s]:

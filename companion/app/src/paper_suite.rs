@@ -12,8 +12,8 @@ use std::path::Path;
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
 /// obstacle-geometry ablations `ours-points` and `ours-cylinders`), and two references (the
 /// obstacle-blind follow prior and the naive direct chase).
-pub const MAIN_METHODS: [&str; 12] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-points", "ours-cylinders", "follow-prior",
+pub const MAIN_METHODS: [&str; 13] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-points", "ours-cylinders", "follow-prior",
     "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];

@@ -11,20 +11,25 @@ use fafp_core::rollout::{Planner, Predictor};
 /// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
 /// clearance to capsules fitted to the obstacle samples; `*-points` to the raw samples and
 /// `*-cylinders` to covering cylinders (the obstacle-geometry ablations, docs/BENCHMARKS.md).
-/// `*-segments`: RSEPSS also scores the segments between prefix points (`RsepssConfig::segments`).
-const SAFE_FLOW: [&str; 14] = [
-    "ours-segments", "flow-posthoc-segments",
+/// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring + neighbour spreading);
+/// `*-paper` runs the paper's point-only RSEPSS, `*-segments` / `*-spread` one extension each.
+const SAFE_FLOW: [&str; 18] = [
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
     "ours-cylinders", "flow-posthoc-cylinders", "safeflow-cylinders", "safeflowmatcher-cylinders",
+    "ours-paper", "flow-posthoc-paper", "ours-segments", "flow-posthoc-segments", "ours-spread", "flow-posthoc-spread",
 ];
 
 fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
-    let (name, segments) = match name.strip_suffix("-segments") {
-        Some(b) => (b, true),
-        None => (name, false),
+    let (name, rsepss) = if let Some(b) = name.strip_suffix("-paper") {
+        (b, RsepssConfig::default())
+    } else if let Some(b) = name.strip_suffix("-segments") {
+        (b, RsepssConfig::segment_aware())
+    } else if let Some(b) = name.strip_suffix("-spread") {
+        (b, RsepssConfig { spread: true, ..Default::default() })
+    } else {
+        (name, RsepssConfig::fafp())
     };
-    let rsepss = RsepssConfig { segments, ..Default::default() };
     let (base, geometry) = if let Some(b) = name.strip_suffix("-points") {
         (b, Geometry::Points)
     } else if let Some(b) = name.strip_suffix("-cylinders") {

@@ -15,6 +15,11 @@
 //!    anchoring) and q_{K+1} as the fixed next point, each point's smoothing move kept only if it does
 //!    not raise its hinge risk;
 //! 6. points beyond the prefix are returned untouched. Non-finite input is rejected, not propagated.
+//!
+//! Two extensions, off in `RsepssConfig::default()` (the paper's) and on in `RsepssConfig::fafp()`
+//! (what `ours` runs): `segments` scores a point with the segment that reaches it, and `spread` bends
+//! the neighbours with a moved point. Both keep step 4's monotonicity. See docs/BENCHMARKS.md,
+//! "Session 5".
 use super::clearance::{Clearance, Points};
 use crate::error::{CoreError, Result};
 use crate::Vec3;
@@ -36,6 +41,10 @@ pub struct RsepssConfig {
     /// scores points only): at 7 m/s a 0.2 s step is 1.4 m, and chords between clear waypoints cut
     /// wall ends (`bench --contacts`, docs/BENCHMARKS.md "Session 5"). False = the paper's points.
     pub segments: bool,
+    /// When a point moves by Δ, also move its prefix neighbours j ± 1 by Δ/2 and j ± 2 by Δ/4 (each
+    /// kept only if its own clearance does not drop), so a repaired prefix bends instead of jumping.
+    /// Our extension, off in the paper's configuration.
+    pub spread: bool,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -44,14 +53,21 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false }
     }
 }
 
 impl RsepssConfig {
-    /// The paper's configuration with segment-aware clearance (what `ours` runs).
+    /// The paper's configuration with segment-aware clearance.
     pub fn segment_aware() -> Self {
         RsepssConfig { segments: true, ..Default::default() }
+    }
+
+    /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
+    /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring and neighbour spreading.
+    /// Chosen on episode seed 7, not the benchmark's 123 (docs/BENCHMARKS.md, "Session 5").
+    pub fn fafp() -> Self {
+        RsepssConfig { segments: true, spread: true, ..Default::default() }
     }
 }
 
@@ -152,6 +168,17 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
                 if ok {
                     out[j] = cand;
                     moved[j] = true;
+                    if cfg.spread {
+                        let delta = cand - q;
+                        for (c, w) in [(j.wrapping_sub(2), 0.25), (j.wrapping_sub(1), 0.5), (j + 1, 0.5), (j + 2, 0.25)] {
+                            if c < k {
+                                let n = out[c] + delta * w;
+                                if clearance(&n) >= clearance(&out[c]) {
+                                    out[c] = n;
+                                }
+                            }
+                        }
+                    }
                     break;
                 }
                 eta *= 0.5;
@@ -243,7 +270,8 @@ mod tests {
     #[test]
     fn monotone_hinge_risk_against_fitted_shapes() {
         use super::super::clearance::{build, Geometry};
-        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware()] {
+        let spread = RsepssConfig { spread: true, ..Default::default() };
+        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware(), spread, RsepssConfig::fafp()] {
             monotone_against_fitted_shapes(&cfg);
         }
     }
