@@ -46,9 +46,10 @@ pub struct BenchArgs {
     /// Target predictor shared by every method: constant-velocity (default) or learned.
     #[arg(long, default_value = "constant-velocity")]
     pub predictor: String,
-    /// Temperature of the flow planners' initial noise (1 = the paper's N(0, I); a diagnostic: 0
-    /// samples the network's deterministic mean path). Every other method ignores it.
-    #[arg(long, default_value_t = 1.0)]
+    /// Temperature of the flow planners' initial noise (default: the fixed 0.25, chosen on episode
+    /// seed 7; 1 = the textbook N(0, I); 0 samples the network's deterministic mean path). Every
+    /// other method ignores it.
+    #[arg(long, default_value_t = fafp_core::flow::sampler::NOISE_SCALE)]
     pub noise_scale: f32,
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]

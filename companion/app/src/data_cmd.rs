@@ -11,6 +11,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use fafp_core::expert::dataset::{first_effective, mission_quota, scene_id, split_scenes, training_mission, SPLIT_SEED, TRAIN_EPISODE_SEED};
 use fafp_core::expert::episode::{driven_episode, expert_episode};
+use fafp_core::flow::sampler::UNIT_NOISE_SCALE;
 use fafp_core::expert::follow::ExpertConfig;
 use fafp_core::expert::PlannerKind;
 use fafp_core::mission::Mission;
@@ -109,7 +110,8 @@ fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig,
     let mut tally: BTreeMap<String, Tally> = BTreeMap::new();
     let records: Vec<_> = match driver {
         Some(name) => {
-            let mut d = registry::make_planner(name)?;
+            // The DAgger round behind the shipped weights drove the learner at unit temperature.
+            let mut d = registry::make_planner_with(name, UNIT_NOISE_SCALE)?;
             driven_episode(&ctx, m, &e.id, planners, cfg, &clock, d.as_mut(), registry::make_predictor().as_ref())
         }
         None => planners.iter().flat_map(|&k| expert_episode(&ctx, m, &e.id, k, cfg, &clock)).collect(),
@@ -148,7 +150,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     }
     if let Some(d) = &a.driver {
         // Fail before the scene loop when the driver (or its weights) is unavailable.
-        registry::make_planner(d).with_context(|| format!("--driver {d}"))?;
+        registry::make_planner_with(d, UNIT_NOISE_SCALE).with_context(|| format!("--driver {d}"))?;
     }
     if let Some(t) = a.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;

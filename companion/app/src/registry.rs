@@ -2,7 +2,7 @@
 use anyhow::{anyhow, Result};
 use fafp_core::flow::clearance::Geometry;
 use fafp_core::flow::rsepss::RsepssConfig;
-use fafp_core::flow::sampler::{CbfConfig, Safety, SamplerConfig};
+use fafp_core::flow::sampler::{CbfConfig, Safety, SamplerConfig, NOISE_SCALE};
 use fafp_core::planners;
 use fafp_core::predictor::ConstantVelocityPredictor;
 use fafp_core::rollout::{Planner, Predictor};
@@ -66,12 +66,14 @@ pub fn planner_names() -> Vec<&'static str> {
     v
 }
 
+/// A planner by name at the fixed sampler temperature [`NOISE_SCALE`].
 pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
-    make_planner_with(name, 1.0)
+    make_planner_with(name, NOISE_SCALE)
 }
 
-/// A planner by name, flow planners sampling at initial-noise temperature `noise_scale` (1 = the
-/// paper's; other values are the `bench --noise-scale` diagnostic; non-flow planners ignore it).
+/// A planner by name, flow planners sampling at initial-noise temperature `noise_scale` (default
+/// [`NOISE_SCALE`]; other values for `bench --noise-scale` and the DAgger driver; non-flow planners
+/// ignore it).
 pub fn make_planner_with(name: &str, noise_scale: f32) -> Result<Box<dyn Planner>> {
     if fafp_flow_net::PLANNER_NAMES.contains(&name) {
         // Learned flow planners: weights from $FAFP_WEIGHTS or weights/ (loaded once per process).

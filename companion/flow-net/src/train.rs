@@ -76,6 +76,10 @@ pub struct TrainConfig {
     /// Stop (after validating) once this much wall time has been spent (0 = no limit).
     #[serde(default)]
     pub max_wall_minutes: f64,
+    /// Stop (after validating) after this many optimiser steps in all (0 = no limit), e.g. to give
+    /// two architectures the same number of updates.
+    #[serde(default)]
+    pub max_steps: usize,
     /// Validation records used per epoch (0 = all).
     #[serde(default)]
     pub val_records: usize,
@@ -425,7 +429,14 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
     );
     let mut order: Vec<usize> = vec![];
     let mut cursor = usize::MAX;
-    'epochs: while state.epoch < tc.epochs {
+    let spent = |state: &TrainState, elapsed: f64| {
+        (budget_s > 0.0 && wall0 + elapsed > budget_s) || (tc.max_steps > 0 && state.step >= tc.max_steps)
+    };
+    // A resumed run whose budget is already spent is finished: no extra step, epoch or validation.
+    if spent(&state, 0.0) {
+        progress.log(&format!("budget already spent at epoch {} (step {})", state.epoch, state.step));
+    }
+    'epochs: while state.epoch < tc.epochs && !spent(&state, 0.0) {
         let mut rng = Rng::derive(tc.seed, &[0x5eed, state.epoch as u64]);
         let (mut sum, mut n) = (0f64, 0usize);
         let mut out_of_time = false;
@@ -450,7 +461,7 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
             sum += loss as f64;
             n += 1;
             progress.step(loss);
-            if budget_s > 0.0 && wall0 + loop_start.elapsed().as_secs_f64() > budget_s {
+            if spent(&state, loop_start.elapsed().as_secs_f64()) {
                 out_of_time = true;
                 break;
             }
@@ -477,8 +488,12 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
         save_checkpoint(&tc.checkpoint_dir, &model, &opt, &state)?;
         if out_of_time {
             progress.log(&format!(
-                "wall budget {:.1} min reached after epoch {}",
-                tc.max_wall_minutes, state.epoch
+                "budget reached after epoch {} (step {}, {:.1} min; limits: {:.1} min, {} steps)",
+                state.epoch,
+                state.step,
+                state.wall_s / 60.0,
+                tc.max_wall_minutes,
+                tc.max_steps
             ));
             break 'epochs;
         }
