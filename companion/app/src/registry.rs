@@ -26,7 +26,7 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
     } else if let Some(b) = name.strip_suffix("-segments") {
         (b, RsepssConfig::segment_aware())
     } else if let Some(b) = name.strip_suffix("-spread") {
-        (b, RsepssConfig { spread: true, ..Default::default() })
+        (b, RsepssConfig::spreading())
     } else {
         (name, RsepssConfig::fafp())
     };

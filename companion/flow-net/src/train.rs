@@ -423,23 +423,26 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
     let loop_start = Instant::now();
     let mut step_time = 0f64;
     let mut steps_timed = 0usize;
-    progress.start(
-        ((tc.epochs.saturating_sub(state.epoch)) * steps_per_epoch) as u64,
-        &format!("{} {}", stage_name(stage), model.net.variant.as_str()),
-    );
+    let mut total = tc.epochs.saturating_sub(state.epoch) * steps_per_epoch;
+    if tc.max_steps > 0 {
+        total = total.min(tc.max_steps.saturating_sub(state.step));
+    }
+    progress.start(total as u64, &format!("{} {}", stage_name(stage), model.net.variant.as_str()));
     let mut order: Vec<usize> = vec![];
     let mut cursor = usize::MAX;
-    let spent = |state: &TrainState, elapsed: f64| {
-        (budget_s > 0.0 && wall0 + elapsed > budget_s) || (tc.max_steps > 0 && state.step >= tc.max_steps)
+    // Wall-time or step budget used up (a resumed run counts its earlier wall time).
+    let spent = |state: &TrainState| {
+        (budget_s > 0.0 && wall0 + loop_start.elapsed().as_secs_f64() > budget_s)
+            || (tc.max_steps > 0 && state.step >= tc.max_steps)
     };
     // A resumed run whose budget is already spent is finished: no extra step, epoch or validation.
-    if spent(&state, 0.0) {
+    if spent(&state) {
         progress.log(&format!("budget already spent at epoch {} (step {})", state.epoch, state.step));
     }
-    'epochs: while state.epoch < tc.epochs && !spent(&state, 0.0) {
+    'epochs: while state.epoch < tc.epochs && !spent(&state) {
         let mut rng = Rng::derive(tc.seed, &[0x5eed, state.epoch as u64]);
         let (mut sum, mut n) = (0f64, 0usize);
-        let mut out_of_time = false;
+        let mut budget_hit = false;
         for _ in 0..steps_per_epoch {
             if cursor + bs > order.len() {
                 order = (0..train.len()).collect();
@@ -461,8 +464,8 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
             sum += loss as f64;
             n += 1;
             progress.step(loss);
-            if spent(&state, loop_start.elapsed().as_secs_f64()) {
-                out_of_time = true;
+            if spent(&state) {
+                budget_hit = true;
                 break;
             }
         }
@@ -486,7 +489,7 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
             model.save(&tc.out, training_record(stage, tc, &state, params_trained))?;
         }
         save_checkpoint(&tc.checkpoint_dir, &model, &opt, &state)?;
-        if out_of_time {
+        if budget_hit {
             progress.log(&format!(
                 "budget reached after epoch {} (step {}, {:.1} min; limits: {:.1} min, {} steps)",
                 state.epoch,

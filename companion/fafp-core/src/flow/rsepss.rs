@@ -63,6 +63,11 @@ impl RsepssConfig {
         RsepssConfig { segments: true, ..Default::default() }
     }
 
+    /// The paper's configuration with neighbour spreading.
+    pub fn spreading() -> Self {
+        RsepssConfig { spread: true, ..Default::default() }
+    }
+
     /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
     /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring and neighbour spreading.
     /// Chosen on episode seed 7, not the benchmark's 123 (docs/BENCHMARKS.md, "Session 5").
@@ -270,8 +275,7 @@ mod tests {
     #[test]
     fn monotone_hinge_risk_against_fitted_shapes() {
         use super::super::clearance::{build, Geometry};
-        let spread = RsepssConfig { spread: true, ..Default::default() };
-        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware(), spread, RsepssConfig::fafp()] {
+        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware(), RsepssConfig::spreading(), RsepssConfig::fafp()] {
             monotone_against_fitted_shapes(&cfg);
         }
     }
