@@ -17,7 +17,8 @@ NAMES = {"safeflow": "SafeFlow", "safeflowmatcher": "SafeFlowMatcher", "future-m
          "follow-prior": "follow prior (obstacle-blind; flow normalisation centre)",
          "ours-points": "ours, clearance to raw obstacle samples (geometry ablation)",
          "ours-cylinders": "ours, clearance to covering cylinders (geometry ablation)",
-         "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, no neighbour spreading)"}
+         "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
+         "ours-unguarded": "ours without the executable-prefix guard"}
 PAPER = {
     ("id", "macro"): {"safeflow": [4.128, 5.622, 0.006, 103.116, 0.938, 0.933, 0.213], "safeflowmatcher": [6.042, 8.747, 0.000, 113.782, 0.740, 0.469, 0.046],
                       "future-mpc": [3.881, 3.534, 0.043, 27.555, 0.583, 0.583, 0.125], "ours": [4.365, 5.448, 0.000, 82.094, 0.960, 0.913, 0.300],
@@ -120,8 +121,11 @@ def main():
             claim(f"(ours, not the paper's) {s.upper()}: capsule tiles (walls as thin as their samples) raise STT@8 over covering cylinders without raising CR.",
                   get(s, "ours", "STT@8") > get(s, "ours-cylinders", "STT@8") and get(s, "ours", "CR") <= get(s, "ours-cylinders", "CR"))
         if have(s, ["ours", "ours-paper"]):
-            claim(f"(ours, not the paper's) {s.upper()}: segment scoring and neighbour spreading in RSEPSS lower CR vs the paper's point-only RSEPSS.",
+            claim(f"(ours, not the paper's) {s.upper()}: our RSEPSS extensions (segment scoring, spreading, paired moves, prefix guard) lower CR vs the paper's point-only RSEPSS.",
                   get(s, "ours", "CR") < get(s, "ours-paper", "CR"))
+        if have(s, ["ours", "ours-unguarded"]):
+            claim(f"(ours, not the paper's) {s.upper()}: the executable-prefix guard lowers CR vs ours without it.",
+                  get(s, "ours", "CR") < get(s, "ours-unguarded", "CR"))
         if have(s, ["ours", "flow-posthoc"]):
             claim(f"{s.upper()}: embedding RSEPSS beats post-hoc repair on STT@8.", get(s, "ours", "STT@8") > get(s, "flow-posthoc", "STT@8"))
         if bias.get(s) and "ours" in bias[s] and "ours" in ours[s]:

@@ -10,11 +10,12 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
-/// obstacle-geometry ablations `ours-points` and `ours-cylinders`), and two references (the
+/// RSEPSS ablations `ours-paper` and `ours-unguarded` and obstacle-geometry ablations `ours-points`
+/// and `ours-cylinders`), and two references (the
 /// obstacle-blind follow prior and the naive direct chase).
-pub const MAIN_METHODS: [&str; 13] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-points", "ours-cylinders", "follow-prior",
-    "direct-chase",
+pub const MAIN_METHODS: [&str; 14] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-points", "ours-cylinders",
+    "follow-prior", "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];
 const REPORT: &str = include_str!("../../../scripts/paper_report.py");

@@ -11,13 +11,15 @@ use fafp_core::rollout::{Planner, Predictor};
 /// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
 /// clearance to capsules fitted to the obstacle samples; `*-points` to the raw samples and
 /// `*-cylinders` to covering cylinders (the obstacle-geometry ablations, docs/BENCHMARKS.md).
-/// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring + neighbour spreading);
-/// `*-paper` runs the paper's point-only RSEPSS, `*-segments` / `*-spread` one extension each.
-const SAFE_FLOW: [&str; 18] = [
+/// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring, neighbour spreading, paired
+/// segment moves, prefix guard); `*-paper` runs the paper's point-only RSEPSS, `*-segments` /
+/// `*-spread` one extension each, `*-segspread` both (sessions 5–6), `*-unguarded` all but the guard.
+const SAFE_FLOW: [&str; 22] = [
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
     "ours-cylinders", "flow-posthoc-cylinders", "safeflow-cylinders", "safeflowmatcher-cylinders",
     "ours-paper", "flow-posthoc-paper", "ours-segments", "flow-posthoc-segments", "ours-spread", "flow-posthoc-spread",
+    "ours-segspread", "flow-posthoc-segspread", "ours-unguarded", "flow-posthoc-unguarded",
 ];
 
 fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
@@ -27,6 +29,10 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
         (b, RsepssConfig::segment_aware())
     } else if let Some(b) = name.strip_suffix("-spread") {
         (b, RsepssConfig::spreading())
+    } else if let Some(b) = name.strip_suffix("-segspread") {
+        (b, RsepssConfig::segments_spread())
+    } else if let Some(b) = name.strip_suffix("-unguarded") {
+        (b, RsepssConfig::unguarded())
     } else {
         (name, RsepssConfig::fafp())
     };

@@ -6,6 +6,7 @@
 //! per-step CBF correction, or SafeFlowMatcher's prediction–correction. Everything here is pure;
 //! a dummy denoiser tests the loop without a network.
 pub mod clearance;
+pub mod prefix_guard;
 pub mod rsepss;
 pub mod sampler;
 

@@ -16,10 +16,12 @@
 //!    not raise its hinge risk;
 //! 6. points beyond the prefix are returned untouched. Non-finite input is rejected, not propagated.
 //!
-//! Two extensions, off in `RsepssConfig::default()` (the paper's) and on in `RsepssConfig::fafp()`
-//! (what `ours` runs): `segments` scores a point with the segment that reaches it, and `spread` bends
-//! the neighbours with a moved point. Both keep step 4's monotonicity. See docs/BENCHMARKS.md,
-//! "Session 5".
+//! Extensions, off in `RsepssConfig::default()` (the paper's) and on in `RsepssConfig::fafp()`
+//! (what `ours` runs): `segments` scores a point with the segment that reaches it, `spread` bends
+//! the neighbours with a moved point, `pair` lifts a segment by moving both of its endpoints. All
+//! keep step 4's monotonicity. `guard` is not part of the repair: the sampler runs
+//! [`super::prefix_guard`] once on the final trajectory. See docs/BENCHMARKS.md, "Session 5" and
+//! "Session 7".
 use super::clearance::{Clearance, Points};
 use crate::error::{CoreError, Result};
 use crate::Vec3;
@@ -45,6 +47,14 @@ pub struct RsepssConfig {
     /// kept only if its own clearance does not drop), so a repaired prefix bends instead of jumping.
     /// Our extension, off in the paper's configuration.
     pub spread: bool,
+    /// With `segments`: when a segment's worst sample lies inside it (parameter s < 1), move both of
+    /// its endpoints — the previous point by (1−s)·c·u and the point by s·c·u, the minimum-norm move
+    /// that lifts the sample by the missing clearance — instead of the end point alone (the anchor
+    /// never moves). Each endpoint's hinge risk may not rise. Our extension.
+    pub pair: bool,
+    /// After the last sampling step, stop the prefix before the first segment whose chord comes
+    /// closer than this to the model ([`super::prefix_guard`]). `None` = no guard (the paper).
+    pub guard: Option<f32>,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -53,7 +63,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None }
     }
 }
 
@@ -69,12 +79,29 @@ impl RsepssConfig {
     }
 
     /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
-    /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring and neighbour spreading.
-    /// Chosen on episode seed 7, not the benchmark's 123 (docs/BENCHMARKS.md, "Session 5").
+    /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring, neighbour spreading, paired
+    /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`]. Each extension was
+    /// chosen on episode seed 7, not the benchmark's 123 (docs/BENCHMARKS.md, "Session 5" and
+    /// "Session 7").
     pub fn fafp() -> Self {
+        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), ..Self::segments_spread() }
+    }
+
+    /// Segment scoring and neighbour spreading: `ours` in sessions 5 and 6.
+    pub fn segments_spread() -> Self {
         RsepssConfig { segments: true, spread: true, ..Default::default() }
     }
+
+    /// [`RsepssConfig::fafp`] without the prefix guard.
+    pub fn unguarded() -> Self {
+        RsepssConfig { guard: None, ..Self::fafp() }
+    }
 }
+
+/// The prefix guard's clearance bound (m): half of d_safe. Chosen on episode seed 7 among
+/// {0.15, 0.30, 0.45} with and without paired moves, by the rule of sessions 5–6 (fewest `ours`
+/// episodes with contact, ID + OOD; ties by mean STT@8).
+pub const GUARD_CLEARANCE: f32 = 0.30;
 
 /// What one call did (for tests, logs and ablations).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -162,6 +189,29 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
             let prev = prev_of(&out, j);
             let Some((d, u, at)) = worst(&prev, &q) else { continue };
             if d >= cfg.d_safe {
+                continue;
+            }
+            if cfg.pair && cfg.segments && j > 0 && at < 1.0 {
+                // Lift the sample at s by (d_safe − d): Δ_prev = (1−s)·c·u, Δ_q = s·c·u with
+                // c = (d_safe − d) / ((1−s)² + s²), both scaled down together to the step cap.
+                let (a, b) = (1.0 - at, at);
+                let c = (cfg.d_safe - d) / (a * a + b * b);
+                let scale = (cfg.step_cap / (a.max(b) * c)).min(1.0);
+                let (mut dp, mut dq) = (u * (a * c * scale), u * (b * c * scale));
+                let hinge = |p: &Vec3| (cfg.d_safe - clearance(p)).max(0.0);
+                let (hp, hq) = (hinge(&prev), hinge(&q));
+                for _ in 0..5 {
+                    let (np, nq) = (prev + dp, q + dq);
+                    if hinge(&np) <= hp && hinge(&nq) <= hq && worst(&np, &nq).map_or(true, |w| w.0 > d) {
+                        out[j - 1] = np;
+                        out[j] = nq;
+                        moved[j - 1] = true;
+                        moved[j] = true;
+                        break;
+                    }
+                    dp *= 0.5;
+                    dq *= 0.5;
+                }
                 continue;
             }
             // Moving the end point by η moves a segment sample at parameter s by s·η.
@@ -274,8 +324,7 @@ mod tests {
     /// inside), with trunks and a wall.
     #[test]
     fn monotone_hinge_risk_against_fitted_shapes() {
-        use super::super::clearance::{build, Geometry};
-        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware(), RsepssConfig::spreading(), RsepssConfig::fafp()] {
+        for cfg in [RsepssConfig::default(), RsepssConfig::segment_aware(), RsepssConfig::spreading(), RsepssConfig::segments_spread(), RsepssConfig::fafp()] {
             monotone_against_fitted_shapes(&cfg);
         }
     }

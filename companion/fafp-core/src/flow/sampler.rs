@@ -20,6 +20,7 @@
 //! Every safety mechanism measures clearance against the same [`Geometry`], built once per replan
 //! from the shared obstacle samples (default: the cylinders fitted to them, see `clearance.rs`).
 use super::clearance::{build, Clearance, Geometry};
+use super::prefix_guard::guard_prefix;
 use super::rsepss::{rsepss_with, RsepssConfig};
 use super::Denoiser;
 use crate::error::Result;
@@ -146,6 +147,7 @@ impl SamplerConfig {
             Safety::Embedded(r) | Safety::PostHoc(r) => {
                 r.d_safe += m;
                 r.d_trigger += m;
+                r.guard = r.guard.map(|d| d + m);
             }
             Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c) => c.d_safe += m,
         }
@@ -207,6 +209,11 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
     }
     if let Safety::PostHoc(r) = cfg.safety {
         x = rsepss_with(&x, obs, anchor, &r)?.0;
+    }
+    if let Safety::Embedded(r) | Safety::PostHoc(r) = cfg.safety {
+        if let Some(d) = r.guard {
+            x = guard_prefix(&x, obs, anchor, r.k_corr, d).0;
+        }
     }
     Ok(x)
 }
@@ -294,6 +301,53 @@ mod tests {
         let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
         assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
         assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
+    }
+
+    /// Dummy network that hovers for three waypoints, then leaps 2.4 m across x = 1.5.
+    struct Leap;
+    impl Denoiser for Leap {
+        fn name(&self) -> &str {
+            "leap"
+        }
+        fn condition(&mut self, _: &PlannerInput) -> Result<()> {
+            Ok(())
+        }
+        fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
+            Ok((0..x.len()).map(|i| Vec3::new(if i < 3 { 0.2 * i as f32 } else { 2.8 + 0.5 * (i - 3) as f32 }, 0.0, 0.0)).collect())
+        }
+        fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
+            vec![Vec3::new(0.1, 0.1, 0.05); horizon]
+        }
+    }
+
+    /// A 0.3 m thick wall across the path at x = 1.5 (samples every 0.1 m, three heights).
+    fn wall() -> Vec<Vec3> {
+        let mut w = vec![];
+        for i in 0..=60 {
+            for x in [1.35f32, 1.65] {
+                for z in [-0.5f32, 0.0, 0.5] {
+                    w.push(Vec3::new(x, -3.0 + 0.1 * i as f32, z));
+                }
+            }
+        }
+        w
+    }
+
+    fn prefix_crosses_wall(t: &[Vec3], k: usize) -> bool {
+        t.iter().take(k).any(|q| q.x > 1.35 - 0.2)
+    }
+
+    #[test]
+    fn the_prefix_guard_stops_a_leap_through_a_wall_that_repair_alone_leaves() {
+        let obs = wall();
+        let run = |r: RsepssConfig| with_input(&obs, |inp| sample(&mut Leap, inp, &SamplerConfig { safety: Safety::Embedded(r), ..SamplerConfig::default() }).unwrap());
+        let unguarded = run(RsepssConfig::unguarded());
+        assert!(prefix_crosses_wall(&unguarded, 8), "repair alone keeps the leap: {:?}", &unguarded[..8]);
+        let ours = run(RsepssConfig::fafp());
+        assert!(!prefix_crosses_wall(&ours, 8), "guarded prefix {:?}", &ours[..8]);
+        // The guarded prefix stops short of the wall and holds; the suffix is the network's.
+        assert!(ours[..8].iter().all(|q| q.x < 1.35 - 0.25));
+        assert_eq!(&ours[8..], &unguarded[8..]);
     }
 
     #[test]
