@@ -246,21 +246,34 @@ mod tests {
     use crate::ego::EgoFrame;
     use crate::rollout::{Limits, TargetFutures, UavState};
 
-    /// Dummy x-pred network: always predicts a straight line along +x through an obstacle.
-    struct Line;
-    impl Denoiser for Line {
+    /// Dummy x-pred network: always predicts waypoint i (0-based) as `path(i)`, with noise `std`.
+    struct Fixed {
+        path: fn(usize) -> Vec3,
+        std: Vec3,
+    }
+    impl Denoiser for Fixed {
         fn name(&self) -> &str {
-            "line"
+            "fixed"
         }
         fn condition(&mut self, _: &PlannerInput) -> Result<()> {
             Ok(())
         }
         fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
-            Ok((1..=x.len()).map(|i| Vec3::new(0.5 * i as f32, 0.0, 0.0)).collect())
+            Ok((0..x.len()).map(self.path).collect())
         }
         fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
-            vec![Vec3::new(1.0, 1.0, 0.3); horizon]
+            vec![self.std; horizon]
         }
+    }
+
+    /// A straight line along +x, 0.5 m per waypoint.
+    fn line() -> Fixed {
+        Fixed { path: |i| Vec3::new(0.5 * (i + 1) as f32, 0.0, 0.0), std: Vec3::new(1.0, 1.0, 0.3) }
+    }
+
+    /// Hovers for three waypoints, then leaps 2.4 m across x = 1.5.
+    fn leap() -> Fixed {
+        Fixed { path: |i| Vec3::new(if i < 3 { 0.2 * i as f32 } else { 2.8 + 0.5 * (i - 3) as f32 }, 0.0, 0.0), std: Vec3::new(0.1, 0.1, 0.05) }
     }
 
     fn with_input<R>(obs: &[Vec3], f: impl FnOnce(&PlannerInput) -> R) -> R {
@@ -289,7 +302,7 @@ mod tests {
     #[test]
     fn plain_sampler_reaches_the_clean_prediction() {
         let obs = [Vec3::new(1.5, 0.2, 0.0)];
-        let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
+        let t = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig::default()).unwrap());
         // The last step lands exactly on x̂1 (f = 1 at λ = 11/12 → 1).
         assert!((t[10] - Vec3::new(5.5, 0.0, 0.0)).norm() < 1e-4);
     }
@@ -297,27 +310,10 @@ mod tests {
     #[test]
     fn embedded_rsepss_clears_the_prefix_that_plain_sampling_hits() {
         let obs = [Vec3::new(1.5, 0.2, 0.0)];
-        let plain = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig::default()).unwrap());
-        let ours = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
+        let plain = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig::default()).unwrap());
+        let ours = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
         assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
         assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
-    }
-
-    /// Dummy network that hovers for three waypoints, then leaps 2.4 m across x = 1.5.
-    struct Leap;
-    impl Denoiser for Leap {
-        fn name(&self) -> &str {
-            "leap"
-        }
-        fn condition(&mut self, _: &PlannerInput) -> Result<()> {
-            Ok(())
-        }
-        fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
-            Ok((0..x.len()).map(|i| Vec3::new(if i < 3 { 0.2 * i as f32 } else { 2.8 + 0.5 * (i - 3) as f32 }, 0.0, 0.0)).collect())
-        }
-        fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
-            vec![Vec3::new(0.1, 0.1, 0.05); horizon]
-        }
     }
 
     /// A 0.3 m thick wall across the path at x = 1.5 (samples every 0.1 m, three heights).
@@ -340,7 +336,7 @@ mod tests {
     #[test]
     fn the_prefix_guard_stops_a_leap_through_a_wall_that_repair_alone_leaves() {
         let obs = wall();
-        let run = |r: RsepssConfig| with_input(&obs, |inp| sample(&mut Leap, inp, &SamplerConfig { safety: Safety::Embedded(r), ..SamplerConfig::default() }).unwrap());
+        let run = |r: RsepssConfig| with_input(&obs, |inp| sample(&mut leap(), inp, &SamplerConfig { safety: Safety::Embedded(r), ..SamplerConfig::default() }).unwrap());
         let unguarded = run(RsepssConfig::unguarded());
         assert!(prefix_crosses_wall(&unguarded, 8), "repair alone keeps the leap: {:?}", &unguarded[..8]);
         let ours = run(RsepssConfig::fafp());
@@ -369,7 +365,7 @@ mod tests {
     fn baselines_run_and_stay_finite() {
         let obs = [Vec3::new(1.5, 0.2, 0.0), Vec3::new(3.0, -0.3, 0.0)];
         for safety in [Safety::SafeFlow(CbfConfig::default()), Safety::SafeFlowMatcher(CbfConfig::default()), Safety::PostHoc(RsepssConfig::default())] {
-            let t = with_input(&obs, |inp| sample(&mut Line, inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
+            let t = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
             assert_eq!(t.len(), 64);
             assert!(t.iter().all(|p| p.iter().all(|x| x.is_finite())));
         }
