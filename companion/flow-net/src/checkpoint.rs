@@ -188,13 +188,18 @@ impl Model {
                     ),
                 });
             }
-            if t.dtype() != DType::F32 {
-                return Err(FlowNetError::Tensor {
-                    path: path.clone(),
-                    tensor: name.clone(),
-                    reason: format!("dtype {:?}, expected F32", t.dtype()),
-                });
-            }
+            // Half-precision files (a large preset shipped at half the size) are widened on load.
+            let t = match t.dtype() {
+                DType::F32 => t.clone(),
+                DType::F16 | DType::BF16 => t.to_dtype(DType::F32)?,
+                other => {
+                    return Err(FlowNetError::Tensor {
+                        path: path.clone(),
+                        tensor: name.clone(),
+                        reason: format!("dtype {other:?}, expected F32 (or F16 / BF16)"),
+                    })
+                }
+            };
             let s = t.sum_all()?.to_scalar::<f32>()?;
             if !s.is_finite() {
                 return Err(FlowNetError::Tensor {
@@ -203,7 +208,7 @@ impl Model {
                     reason: "contains non-finite values".into(),
                 });
             }
-            var.set(t)?;
+            var.set(&t)?;
         }
         Ok(())
     }

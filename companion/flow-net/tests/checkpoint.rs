@@ -46,6 +46,31 @@ fn round_trip_gives_identical_plans() {
         .contains("variant"));
 }
 
+/// A half-precision copy (how a large preset ships) loads, widened to F32, and plans within the
+/// F16 rounding of the original; other dtypes are refused with the tensor's name.
+#[test]
+fn half_precision_file_loads_and_other_dtypes_are_refused() {
+    let dir = tmp("f16");
+    let p = saved(Variant::Adapter, &dir);
+    let t = candle_core::safetensors::load(&p, &Device::Cpu).unwrap();
+    let half: HashMap<String, Tensor> = t.iter().map(|(k, v)| (k.clone(), v.to_dtype(DType::F16).unwrap())).collect();
+    let ph = dir.join("half.safetensors");
+    candle_core::safetensors::save(&half, &ph).unwrap();
+    std::fs::copy(sidecar_path(&p), sidecar_path(&ph)).unwrap();
+    let s = common::scenario(3, 64);
+    let plan = |path: &std::path::Path| {
+        let m = Arc::new(Model::load(path, Some(Variant::Adapter)).unwrap());
+        FlowPlanner::from_model("flow-adapter", m).unwrap().plan(&common::input(&s, 7)).unwrap()
+    };
+    let (full, widened) = (plan(&p), plan(&ph));
+    let worst = full.iter().zip(&widened).map(|(a, b)| (a - b).norm()).fold(0.0f32, f32::max);
+    assert!(worst > 0.0 && worst < 0.05, "F16 copy plans {worst} m away from the F32 original");
+    let ints: HashMap<String, Tensor> = t.iter().map(|(k, v)| (k.clone(), v.to_dtype(DType::I64).unwrap())).collect();
+    candle_core::safetensors::save(&ints, &ph).unwrap();
+    let e = Model::load(&ph, None).unwrap_err().to_string();
+    assert!(e.contains("I64") && e.contains("expected F32"), "{e}");
+}
+
 #[test]
 fn corrupt_file_is_a_clear_error() {
     let dir = tmp("corrupt");

@@ -26,3 +26,14 @@ fn shipped_weights_plan_finitely_and_deterministically() {
         }
     }
 }
+
+/// The opt-in paper-size adapter (`weights/paper/`, F16) loads and plans finitely and deterministically.
+#[test]
+fn shipped_paper_preset_plans_finitely_and_deterministically() {
+    let dir = weights_dir().join("paper");
+    let mut p = FlowPlanner::load("flow-adapter", &dir).unwrap_or_else(|e| panic!("weights/paper: {e}"));
+    let s = common::scenario(1, 64);
+    let a = p.plan(&common::input(&s, 12)).unwrap();
+    assert_eq!(a, p.plan(&common::input(&s, 12)).unwrap(), "not deterministic");
+    assert!(a.len() == 64 && a.iter().all(|q| q.iter().all(|v| v.is_finite()) && q.norm() < 80.0));
+}
