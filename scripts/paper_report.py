@@ -16,7 +16,7 @@ NAMES = {"safeflow": "SafeFlow", "safeflowmatcher": "SafeFlowMatcher", "future-m
          "flow-vpred": "v-pred flow", "flow-posthoc": "adapter + post-hoc RSEPSS", "direct-chase": "direct-chase",
          "follow-prior": "follow prior (obstacle-blind; flow normalisation centre)",
          "ours-points": "ours, clearance to raw obstacle samples (geometry ablation)",
-         "ours-cylinders": "ours, clearance to covering cylinders (geometry ablation)",
+         "ours-capsules": "ours, clearance to capsule tiles (geometry ablation; the default in sessions 4–7)",
          "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
          "ours-unguarded": "ours without the executable-prefix guard"}
 PAPER = {
@@ -117,9 +117,9 @@ def main():
         if have(s, ["ours", "ours-points"]):
             claim(f"(ours, not the paper's) {s.upper()}: measuring clearance to shapes fitted to the obstacle samples lowers CR vs the raw samples.",
                   get(s, "ours", "CR") < get(s, "ours-points", "CR"))
-        if have(s, ["ours", "ours-cylinders"]):
-            claim(f"(ours, not the paper's) {s.upper()}: capsule tiles (walls as thin as their samples) raise STT@8 over covering cylinders without raising CR.",
-                  get(s, "ours", "STT@8") > get(s, "ours-cylinders", "STT@8") and get(s, "ours", "CR") <= get(s, "ours-cylinders", "CR"))
+        if have(s, ["ours", "ours-capsules"]):
+            claim(f"(ours, not the paper's) {s.upper()}: covering cylinders (the default, chosen on seed 7) raise STT@8 over capsule tiles without raising CR.",
+                  get(s, "ours", "STT@8") > get(s, "ours-capsules", "STT@8") and get(s, "ours", "CR") <= get(s, "ours-capsules", "CR"))
         if have(s, ["ours", "ours-paper"]):
             claim(f"(ours, not the paper's) {s.upper()}: our RSEPSS extensions (segment scoring, spreading, paired moves, prefix guard) lower CR vs the paper's point-only RSEPSS.",
                   get(s, "ours", "CR") < get(s, "ours-paper", "CR"))

@@ -11,10 +11,10 @@ use std::path::Path;
 
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
 /// RSEPSS ablations `ours-paper` and `ours-unguarded` and obstacle-geometry ablations `ours-points`
-/// and `ours-cylinders`), and two references (the
+/// and `ours-capsules`), and two references (the
 /// obstacle-blind follow prior and the naive direct chase).
 pub const MAIN_METHODS: [&str; 14] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-points", "ours-cylinders",
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-points", "ours-capsules",
     "follow-prior", "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];

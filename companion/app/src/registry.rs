@@ -9,15 +9,16 @@ use fafp_core::rollout::{Planner, Predictor};
 
 /// Flow methods that differ from `flow-adapter` only in their safety mechanism (the paper's controlled
 /// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
-/// clearance to capsules fitted to the obstacle samples; `*-points` to the raw samples and
-/// `*-cylinders` to covering cylinders (the obstacle-geometry ablations, docs/BENCHMARKS.md).
+/// clearance to the covering cylinders fitted to the obstacle samples (`Geometry::default()`);
+/// `*-points` to the raw samples and `*-capsules` to capsule tiles (the obstacle-geometry
+/// ablations, docs/BENCHMARKS.md).
 /// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring, neighbour spreading, paired
 /// segment moves, prefix guard); `*-paper` runs the paper's point-only RSEPSS, `*-segments` /
 /// `*-spread` one extension each, `*-segspread` both (sessions 5–6), `*-unguarded` all but the guard.
 const SAFE_FLOW: [&str; 22] = [
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
-    "ours-cylinders", "flow-posthoc-cylinders", "safeflow-cylinders", "safeflowmatcher-cylinders",
+    "ours-capsules", "flow-posthoc-capsules", "safeflow-capsules", "safeflowmatcher-capsules",
     "ours-paper", "flow-posthoc-paper", "ours-segments", "flow-posthoc-segments", "ours-spread", "flow-posthoc-spread",
     "ours-segspread", "flow-posthoc-segspread", "ours-unguarded", "flow-posthoc-unguarded",
 ];
@@ -38,10 +39,10 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
     };
     let (base, geometry) = if let Some(b) = name.strip_suffix("-points") {
         (b, Geometry::Points)
-    } else if let Some(b) = name.strip_suffix("-cylinders") {
-        (b, Geometry::Cylinders)
+    } else if let Some(b) = name.strip_suffix("-capsules") {
+        (b, Geometry::Capsules)
     } else {
-        (name, Geometry::Capsules)
+        (name, Geometry::default())
     };
     let safety = match base {
         "ours" => Some(Safety::Embedded(rsepss)),
@@ -55,13 +56,13 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
 
 /// The geometry and clearance a method's safety mechanism enforces (for `bench --contacts`):
 /// RSEPSS d_safe / CBF d_safe for the flow methods, the fitted cylinders + 0.9 m for Future-MPC;
-/// methods without a safety mechanism are diagnosed against capsules and the RSEPSS d_safe.
+/// methods without a safety mechanism are diagnosed against the default geometry and the RSEPSS d_safe.
 pub fn safety_model(name: &str) -> (Geometry, f32) {
     match safety_of(name) {
         Some((Safety::Embedded(r) | Safety::PostHoc(r), g)) => (g, r.d_safe),
         Some((Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c), g)) => (g, c.d_safe),
         _ if name == "future-mpc" => (Geometry::Cylinders, planners::future_mpc::FutureMpc::default().d_safe),
-        _ => (Geometry::Capsules, RsepssConfig::default().d_safe),
+        _ => (Geometry::default(), RsepssConfig::default().d_safe),
     }
 }
 

@@ -104,7 +104,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             Ok(ego) => {
                 drop(rep);
                 let ego = if p.smooth.iterations > 0 {
-                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::Capsules);
+                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
                     smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
                 } else {
                     ego
