@@ -18,7 +18,8 @@ NAMES = {"safeflow": "SafeFlow", "safeflowmatcher": "SafeFlowMatcher", "future-m
          "ours-points": "ours, clearance to raw obstacle samples (geometry ablation)",
          "ours-capsules": "ours, clearance to capsule tiles (geometry ablation; the default in sessions 4–7)",
          "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
-         "ours-unguarded": "ours without the executable-prefix guard"}
+         "ours-unguarded": "ours without the executable-prefix guard",
+         "ours-hold": "ours with a prefix guard that holds instead of turning round (ours in sessions 7–8)"}
 PAPER = {
     ("id", "macro"): {"safeflow": [4.128, 5.622, 0.006, 103.116, 0.938, 0.933, 0.213], "safeflowmatcher": [6.042, 8.747, 0.000, 113.782, 0.740, 0.469, 0.046],
                       "future-mpc": [3.881, 3.534, 0.043, 27.555, 0.583, 0.583, 0.125], "ours": [4.365, 5.448, 0.000, 82.094, 0.960, 0.913, 0.300],
@@ -126,6 +127,9 @@ def main():
         if have(s, ["ours", "ours-unguarded"]):
             claim(f"(ours, not the paper's) {s.upper()}: the executable-prefix guard lowers CR vs ours without it.",
                   get(s, "ours", "CR") < get(s, "ours-unguarded", "CR"))
+        if have(s, ["ours", "ours-hold"]):
+            claim(f"(ours, not the paper's) {s.upper()}: turning stopped prefix segments round obstacles (chosen on seed 7) raises STT@8 over holding without raising CR.",
+                  get(s, "ours", "STT@8") > get(s, "ours-hold", "STT@8") and get(s, "ours", "CR") <= get(s, "ours-hold", "CR"))
         if have(s, ["ours", "flow-posthoc"]):
             claim(f"{s.upper()}: embedding RSEPSS beats post-hoc repair on STT@8.", get(s, "ours", "STT@8") > get(s, "flow-posthoc", "STT@8"))
         if bias.get(s) and "ours" in bias[s] and "ours" in ours[s]:

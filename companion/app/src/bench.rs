@@ -85,6 +85,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.suite == "paper" && a.mission.is_empty() {
         return crate::paper_suite::run(&a);
     }
+    let started = std::time::Instant::now();
+    let groups = prepare(&a)?;
+    run_groups(&a, &groups, started)
+}
+
+/// Check the arguments and generate the scenes of every group `a` names.
+pub fn prepare(a: &BenchArgs) -> Result<Vec<Group>> {
     let mut ms = if a.mission.is_empty() { missions::suite(&a.suite)? } else { a.mission.iter().map(|p| missions::load_file(p)).collect::<Result<_>>()? };
     if let Some(s) = a.seed {
         for m in &mut ms {
@@ -105,9 +112,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         // Only the first call in a process sets the global pool (the paper suite runs several benches).
         let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
     }
-    let started = std::time::Instant::now();
     eprintln!("generating scenes for {} groups…", ms.len());
-    let groups = build_groups(ms, a.episodes_per_group)?;
+    build_groups(ms, a.episodes_per_group)
+}
+
+/// Run every method of `a` on `groups` (from [`prepare`]) and write the report into `a.out`; the
+/// recorded wall time counts from `started`.
+pub fn run_groups(a: &BenchArgs, groups: &[Group], started: std::time::Instant) -> Result<()> {
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));

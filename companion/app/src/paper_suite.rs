@@ -10,12 +10,12 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
-/// RSEPSS ablations `ours-paper` and `ours-unguarded` and obstacle-geometry ablations `ours-points`
-/// and `ours-capsules`), and two references (the
-/// obstacle-blind follow prior and the naive direct chase).
-pub const MAIN_METHODS: [&str; 14] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-points", "ours-capsules",
-    "follow-prior", "direct-chase",
+/// RSEPSS ablations `ours-paper`, `ours-unguarded` and `ours-hold` and obstacle-geometry ablations
+/// `ours-points` and `ours-capsules`), and two references (the obstacle-blind follow prior and the
+/// naive direct chase).
+pub const MAIN_METHODS: [&str; 15] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-hold", "ours-points",
+    "ours-capsules", "follow-prior", "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];
 const REPORT: &str = include_str!("../../../scripts/paper_report.py");
@@ -48,9 +48,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");
-        bench::run(sub(split, &MAIN_METHODS, 0.0, &format!("main_{split}")))?;
+        let main = sub(split, &MAIN_METHODS, 0.0, &format!("main_{split}"));
+        let t = std::time::Instant::now();
+        // One scene generation per split serves the main and the biased-future runs.
+        let groups = bench::prepare(&main)?;
+        bench::run_groups(&main, &groups, t)?;
         eprintln!("== paper suite: biased futures (+8 m) {split}");
-        bench::run(sub(split, &["flow-adapter", "ours"], 8.0, &format!("bias_{split}")))?;
+        bench::run_groups(&sub(split, &["flow-adapter", "ours"], 8.0, &format!("bias_{split}")), &groups, std::time::Instant::now())?;
     }
     eprintln!("== paper suite: figures");
     let four = strings(&FOUR);

@@ -14,13 +14,15 @@ use fafp_core::rollout::{Planner, Predictor};
 /// ablations, docs/BENCHMARKS.md).
 /// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring, neighbour spreading, paired
 /// segment moves, prefix guard); `*-paper` runs the paper's point-only RSEPSS, `*-segments` /
-/// `*-spread` one extension each, `*-segspread` both (sessions 5–6), `*-unguarded` all but the guard.
-const SAFE_FLOW: [&str; 22] = [
+/// `*-spread` one extension each, `*-segspread` both (sessions 5–6), `*-unguarded` all but the guard,
+/// `*-hold` a guard that holds instead of turning (sessions 7–8).
+const SAFE_FLOW: [&str; 24] = [
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
     "ours-capsules", "flow-posthoc-capsules", "safeflow-capsules", "safeflowmatcher-capsules",
     "ours-paper", "flow-posthoc-paper", "ours-segments", "flow-posthoc-segments", "ours-spread", "flow-posthoc-spread",
     "ours-segspread", "flow-posthoc-segspread", "ours-unguarded", "flow-posthoc-unguarded",
+    "ours-hold", "flow-posthoc-hold",
 ];
 
 fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
@@ -34,6 +36,8 @@ fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
         (b, RsepssConfig::segments_spread())
     } else if let Some(b) = name.strip_suffix("-unguarded") {
         (b, RsepssConfig::unguarded())
+    } else if let Some(b) = name.strip_suffix("-hold") {
+        (b, RsepssConfig::holding())
     } else {
         (name, RsepssConfig::fafp())
     };

@@ -112,6 +112,9 @@ pub struct ObstacleField {
     nx: usize,
     ny: usize,
     cells: Vec<Vec<u32>>,
+    /// Each shape's horizontal bounding box [x0, y0, x1, y1]: the distance to it is a lower bound
+    /// on the distance to the shape, so most exact queries are skipped.
+    footprints: Vec<[f32; 4]>,
     /// Upper bound on any obstacle's footprint half-size, for the search radius.
     max_half: f32,
 }
@@ -145,7 +148,8 @@ impl ObstacleField {
                 }
             }
         }
-        ObstacleField { shapes: obstacles.iter().map(PlacedShape::from_obstacle).collect(), origin: lo, cell, nx, ny, cells, max_half }
+        let footprints = obstacles.iter().map(Obstacle::footprint).collect();
+        ObstacleField { shapes: obstacles.iter().map(PlacedShape::from_obstacle).collect(), origin: lo, cell, nx, ny, cells, footprints, max_half }
     }
 
     pub fn len(&self) -> usize {
@@ -171,14 +175,16 @@ impl ObstacleField {
         }
         let (cx0, cy0) = (cx0.max(0.0) as usize, cy0.max(0.0) as usize);
         let (cx1, cy1) = ((cx1 as usize).min(self.nx - 1), (cy1 as usize).min(self.ny - 1));
-        let mut seen: Vec<u32> = Vec::new();
         for cy in cy0..=cy1 {
             for cx in cx0..=cx1 {
+                // A shape in several cells is measured once per cell: the minimum is the same.
                 for &i in &self.cells[cy * self.nx + cx] {
-                    if seen.contains(&i) {
+                    let f = &self.footprints[i as usize];
+                    let (gx, gy) = ((f[0] - p.x).max(p.x - f[2]).max(0.0), (f[1] - p.y).max(p.y - f[3]).max(0.0));
+                    // (best ≥ 0; the 1e-4 keeps the bound below the exact distance through f32 rounding.)
+                    if gx * gx + gy * gy >= (best + 1e-4) * (best + 1e-4) {
                         continue;
                     }
-                    seen.push(i);
                     let d = self.shapes[i as usize].distance(&pt);
                     if d < best {
                         best = d;

@@ -56,7 +56,8 @@ impl PointIndex {
     }
 }
 
-/// Farthest-point sampling of at most `m` points, starting from the point nearest the origin.
+/// Farthest-point sampling of at most `m` points, starting from the point nearest the origin; ties
+/// go to the last point (the order of `Iterator::max_by`).
 pub fn farthest_point_sample(points: &[Vec3], m: usize) -> Vec<Vec3> {
     if points.len() <= m {
         return points.to_vec();
@@ -67,9 +68,78 @@ pub fn farthest_point_sample(points: &[Vec3], m: usize) -> Vec<Vec3> {
         .min_by(|a, b| a.1.norm_squared().total_cmp(&b.1.norm_squared()))
         .map(|(i, _)| i)
         .unwrap_or(0);
-    let mut d2: Vec<f32> = points.iter().map(|p| (p - points[start]).norm_squared()).collect();
+    // Coordinates apart, so the distance update vectorises (the per-replan hot loop: M × N).
+    let (xs, ys, zs): (Vec<f32>, Vec<f32>, Vec<f32>) = (points.iter().map(|p| p.x).collect(), points.iter().map(|p| p.y).collect(), points.iter().map(|p| p.z).collect());
+    let mut d2 = vec![f32::INFINITY; points.len()];
     let mut out = Vec::with_capacity(m);
-    out.push(points[start]);
+    let mut next = start;
+    for _ in 0..m {
+        let q = points[next];
+        out.push(q);
+        if out.len() == m {
+            break;
+        }
+        next = update_and_argmax(&mut d2, &xs, &ys, &zs, q);
+    }
+    out
+}
+
+const LANES: usize = 8;
+
+/// d2[j] ← min(d2[j], |p_j − q|²) and the index of the last maximum of the result, in 8 lanes
+/// (each lane keeps its own last maximum; the overall last maximum is the largest index among the
+/// lanes that hold the maximum value), so both halves vectorise.
+fn update_and_argmax(d2: &mut [f32], xs: &[f32], ys: &[f32], zs: &[f32], q: Vec3) -> usize {
+    let mut bv = [f32::NEG_INFINITY; LANES];
+    let mut bi = [0u32; LANES];
+    let n = d2.len() / LANES * LANES;
+    // Same arithmetic as (p − q).norm_squared(): dx² + dy² + dz², left to right.
+    let dist = |j: usize| {
+        let (dx, dy, dz) = (xs[j] - q.x, ys[j] - q.y, zs[j] - q.z);
+        dx * dx + dy * dy + dz * dz
+    };
+    let chunks = d2[..n].chunks_exact_mut(LANES).zip(xs.chunks_exact(LANES)).zip(ys.chunks_exact(LANES)).zip(zs.chunks_exact(LANES));
+    for (c, (((d, x), y), z)) in chunks.enumerate() {
+        let (d, x, y, z): (&mut [f32; LANES], &[f32; LANES], &[f32; LANES], &[f32; LANES]) = match (d.try_into(), x.try_into(), y.try_into(), z.try_into()) {
+            (Ok(d), Ok(x), Ok(y), Ok(z)) => (d, x, y, z),
+            _ => unreachable!("chunks_exact yields LANES elements"),
+        };
+        let base = (c * LANES) as u32;
+        for l in 0..LANES {
+            let (dx, dy, dz) = (x[l] - q.x, y[l] - q.y, z[l] - q.z);
+            let e = dx * dx + dy * dy + dz * dz;
+            let v = if e < d[l] { e } else { d[l] };
+            d[l] = v;
+            let better = v >= bv[l];
+            bv[l] = if better { v } else { bv[l] };
+            bi[l] = if better { base + l as u32 } else { bi[l] };
+        }
+    }
+    let (mut best, mut idx) = (f32::NEG_INFINITY, 0usize);
+    for l in 0..LANES {
+        if bv[l] > best || (bv[l] == best && bi[l] as usize > idx) {
+            (best, idx) = (bv[l], bi[l] as usize);
+        }
+    }
+    for j in n..d2.len() {
+        let d = dist(j);
+        d2[j] = if d < d2[j] { d } else { d2[j] };
+        if d2[j] >= best {
+            (best, idx) = (d2[j], j);
+        }
+    }
+    idx
+}
+
+/// The straightforward farthest-point sampling, kept to pin [`farthest_point_sample`] to it.
+#[cfg(test)]
+fn farthest_point_sample_reference(points: &[Vec3], m: usize) -> Vec<Vec3> {
+    if points.len() <= m {
+        return points.to_vec();
+    }
+    let start = points.iter().enumerate().min_by(|a, b| a.1.norm_squared().total_cmp(&b.1.norm_squared())).map(|(i, _)| i).unwrap_or(0);
+    let mut d2: Vec<f32> = points.iter().map(|p| (p - points[start]).norm_squared()).collect();
+    let mut out = vec![points[start]];
     for _ in 1..m {
         let (i, _) = d2.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &0.0));
         let q = points[i];
@@ -93,6 +163,20 @@ pub fn local_obstacles(index: &PointIndex, frame: &EgoFrame, r_obs: f32, m: usiz
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_sampling_matches_the_reference_bit_for_bit() {
+        let mut rng = crate::rng::Rng::new(11);
+        for n in [1usize, 50, 257, 3000] {
+            // Points on a coarse lattice as well, so equal distances (ties) occur.
+            let pts: Vec<Vec3> = (0..n)
+                .map(|i| if i % 3 == 0 { Vec3::new((i % 7) as f32, (i % 5) as f32, 1.0) } else { Vec3::new(rng.uniform_f32(-8.0, 8.0), rng.uniform_f32(-8.0, 8.0), rng.uniform_f32(-2.0, 3.0)) })
+                .collect();
+            for m in [1usize, 16, 256] {
+                assert_eq!(farthest_point_sample(&pts, m), farthest_point_sample_reference(&pts, m), "n {n} m {m}");
+            }
+        }
+    }
 
     #[test]
     fn crop_radius_and_sample_count() {

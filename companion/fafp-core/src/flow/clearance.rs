@@ -94,6 +94,14 @@ impl Clearance for Capsules {
     }
 }
 
+/// The samples along the chord a → b spaced at most `step` apart, as (i, n, point) with the point
+/// at parameter i/n, i = 1..=n, n = ⌈|b − a| / step⌉ (at least 1: the end point, also for a = b).
+/// One walk for RSEPSS's segment scoring (interior samples, i < n) and the prefix guard (all).
+pub fn chord_samples(a: Vec3, b: Vec3, step: f32) -> impl Iterator<Item = (usize, usize, Vec3)> {
+    let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
+    (1..=n).map(move |i| (i, n, a + (b - a) * (i as f32 / n as f32)))
+}
+
 /// The clearance model of `geometry` over `obstacles` (ego frame; `ground_z` = ground height there).
 pub fn build<'a>(obstacles: &'a [Vec3], ground_z: f32, geometry: Geometry) -> Box<dyn Clearance + 'a> {
     match geometry {

@@ -22,7 +22,7 @@
 //! keep step 4's monotonicity. `guard` is not part of the repair: the sampler runs
 //! [`super::prefix_guard`] once on the final trajectory. See docs/BENCHMARKS.md, "Session 5" and
 //! "Session 7".
-use super::clearance::{Clearance, Points};
+use super::clearance::{chord_samples, Clearance, Points};
 use crate::error::{CoreError, Result};
 use crate::Vec3;
 
@@ -55,6 +55,9 @@ pub struct RsepssConfig {
     /// After the last sampling step, stop the prefix before the first segment whose chord comes
     /// closer than this to the model ([`super::prefix_guard`]). `None` = no guard (the paper).
     pub guard: Option<f32>,
+    /// With `guard`: turn a stopped segment round the obstacle when some heading within ±80° keeps
+    /// the bound, instead of holding ([`super::prefix_guard`]). Our extension (session 9).
+    pub guard_turn: bool,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -63,7 +66,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false }
     }
 }
 
@@ -80,11 +83,16 @@ impl RsepssConfig {
 
     /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
     /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring, neighbour spreading, paired
-    /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`]. Each extension was
-    /// chosen on episode seed 7, not the benchmark's 123 (docs/BENCHMARKS.md, "Session 5" and
-    /// "Session 7").
+    /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`], turning stopped
+    /// segments. Each extension was chosen on episode seed 7, not the benchmark's 123
+    /// (docs/BENCHMARKS.md, "Session 5", "Session 7" and "Session 9").
     pub fn fafp() -> Self {
-        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), ..Self::segments_spread() }
+        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, ..Self::segments_spread() }
+    }
+
+    /// [`RsepssConfig::fafp`] with a guard that only holds (`ours` in sessions 7–8).
+    pub fn holding() -> Self {
+        RsepssConfig { guard_turn: false, ..Self::fafp() }
     }
 
     /// Segment scoring and neighbour spreading: `ours` in sessions 5 and 6.
@@ -150,12 +158,10 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         let (d, u) = model.nearest(q)?;
         let mut best = (d, u, 1.0f32);
         if cfg.segments {
-            let n = ((q - prev).norm() / SEGMENT_STEP).ceil() as usize;
-            for i in 1..n {
-                let s = i as f32 / n as f32;
-                if let Some((ds, us)) = model.nearest(&(prev + (q - prev) * s)) {
+            for (i, n, p) in chord_samples(*prev, *q, SEGMENT_STEP).filter(|(i, n, _)| i < n) {
+                if let Some((ds, us)) = model.nearest(&p) {
                     if ds < best.0 {
-                        best = (ds, us, s);
+                        best = (ds, us, i as f32 / n as f32);
                     }
                 }
             }

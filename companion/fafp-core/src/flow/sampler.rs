@@ -212,7 +212,7 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
     }
     if let Safety::Embedded(r) | Safety::PostHoc(r) = cfg.safety {
         if let Some(d) = r.guard {
-            x = guard_prefix(&x, obs, anchor, r.k_corr, d).0;
+            x = guard_prefix(&x, obs, anchor, r.k_corr, d, r.guard_turn).0;
         }
     }
     Ok(x)
