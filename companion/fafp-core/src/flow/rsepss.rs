@@ -58,6 +58,10 @@ pub struct RsepssConfig {
     /// With `guard`: turn a stopped segment round the obstacle when some heading within ±80° keeps
     /// the bound, instead of holding ([`super::prefix_guard`]). Our extension (session 9).
     pub guard_turn: bool,
+    /// With `guard` and embedded sampling: guard each step's repaired candidate too, so the flow
+    /// state advances from a guarded candidate (the paper's embedding, extended to the guard), not
+    /// only the final trajectory. Our extension (session 9).
+    pub guard_every_step: bool,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -66,7 +70,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false }
     }
 }
 
@@ -84,15 +88,16 @@ impl RsepssConfig {
     /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
     /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring, neighbour spreading, paired
     /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`], turning stopped
-    /// segments. Each extension was chosen on episode seed 7, not the benchmark's 123
+    /// segments and embedded in every sampling step. Each extension was chosen on episode seed 7, not the benchmark's 123
     /// (docs/BENCHMARKS.md, "Session 5", "Session 7" and "Session 9").
     pub fn fafp() -> Self {
-        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, ..Self::segments_spread() }
+        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, guard_every_step: true, ..Self::segments_spread() }
     }
 
-    /// [`RsepssConfig::fafp`] with a guard that only holds (`ours` in sessions 7–8).
+    /// [`RsepssConfig::fafp`] with session 8's guard: on the final trajectory only, holding (`ours`
+    /// in sessions 7–8).
     pub fn holding() -> Self {
-        RsepssConfig { guard_turn: false, ..Self::fafp() }
+        RsepssConfig { guard_turn: false, guard_every_step: false, ..Self::fafp() }
     }
 
     /// Segment scoring and neighbour spreading: `ours` in sessions 5 and 6.

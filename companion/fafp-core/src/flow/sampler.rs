@@ -3,8 +3,9 @@
 //!
 //! Step s (λ → λ'): x̂1 = f(x_λ, λ); then, by [`Safety`]:
 //! - `None`: x̃1 = x̂1;
-//! - `Embedded` (**ours**): x̃1 = RSEPSS(x̂1) at *every* step, and the next state is advanced from
-//!   the repaired candidate: x_{λ'} = x_λ + (λ'−λ)/(1−λ)·(x̃1 − x_λ);
+//! - `Embedded` (**ours**): x̃1 = RSEPSS(x̂1) at *every* step (then the prefix guard, with
+//!   `guard_every_step`), and the next state is advanced from the repaired candidate:
+//!   x_{λ'} = x_λ + (λ'−λ)/(1−λ)·(x̃1 − x_λ);
 //! - `PostHoc`: plain sampling, RSEPSS once on the final trajectory;
 //! - `SafeFlow` (flow-matching barrier functions): the flow velocity v = (x̂1 − x_λ)/(1−λ) is
 //!   corrected per waypoint by the closed-form CBF-QP min ‖v'−v‖² s.t. ∇h·v' + α h ≥ 0 with
@@ -197,7 +198,13 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
             }
             _ => {
                 let x1 = match cfg.safety {
-                    Safety::Embedded(r) => rsepss_with(&x1, obs, anchor, &r)?.0,
+                    Safety::Embedded(r) => {
+                        let repaired = rsepss_with(&x1, obs, anchor, &r)?.0;
+                        match r.guard {
+                            Some(d) if r.guard_every_step => guard_prefix(&repaired, obs, anchor, r.k_corr, d, r.guard_turn).0,
+                            _ => repaired,
+                        }
+                    }
                     _ => x1,
                 };
                 let f = (lam_next - lam) / (1.0 - lam);
