@@ -12,10 +12,29 @@ from pathlib import Path
 from .runner import COMPANION_CMD, SCENE_CMD, RunConfig, Runner
 
 
+def px4_setup(a) -> int | None:
+    """`--autopilot px4`: check the build, then move this process into a private network namespace
+    (before any socket or thread exists). Returns an exit status on failure."""
+    if getattr(a, "autopilot", None) != "px4":
+        return None
+    from .px4_sitl import Px4Error, enter_private_netns, only_loopback, resolve_build
+    try:
+        a.px4_build = str(resolve_build(a.px4_build))
+        if not only_loopback():
+            enter_private_netns()
+    except Px4Error as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return None
+
+
 def _run(a) -> int:
+    if (rc := px4_setup(a)) is not None:
+        return rc
     cfg = RunConfig(out=Path(a.out), companion=a.companion or "", mission=a.mission, episode=a.episode,
                     scene=a.scene, scene_cmd=a.scene_cmd, companion_cmd=a.companion_cmd,
-                    companion_args=a.companion_arg, autopilot=a.autopilot, mavlink_url=a.mavlink,
+                    companion_args=a.companion_arg, autopilot=a.autopilot, px4_build=a.px4_build,
+                    mavlink_url=a.mavlink,
                     mavlink_port=a.mavlink_port, autopilot_port=a.autopilot_port, zenoh_endpoint=a.zenoh,
                     prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
@@ -32,13 +51,48 @@ def _faults(a) -> int:
     from .faults import SCENARIOS, sweep
 
     scenarios = list(SCENARIOS) if a.scenario == "all" else [a.scenario]
+    if a.autopilot == "px4":
+        scenarios = [s for s in scenarios if s != "link-drop"] if a.scenario == "all" else scenarios
+        if scenarios == ["link-drop"]:
+            print("error: link-drop cuts the emulated autopilot's own link; with --autopilot px4 use kill, "
+                  "zenoh-restart or flood", file=sys.stderr)
+            return 2
+    if (rc := px4_setup(a)) is not None:
+        return rc
     command = "python -m sitl_harness " + " ".join(a.argv)
     summary = sweep(scenarios, a.reps, Path(a.out), companion=a.companion, mission=a.mission,
                     first_episode=a.first_episode, ports=(a.mavlink_port, a.autopilot_port, a.zenoh_port),
-                    command=command)
+                    command=command, autopilot=a.autopilot, px4_build=a.px4_build)
     for sc, s in summary.items():
         print(f"{sc}: {s['passes']} / {s['runs']} passed")
     return 0 if all(s["passes"] == s["runs"] for s in summary.values()) else 1
+
+
+def _calibrate(a) -> int:
+    from .calibration import compare, load_flight, report
+
+    files = []
+    for p in a.logs:
+        p = Path(p)
+        files += sorted(p.rglob("*.mcap")) if p.is_dir() else [p]
+    if not files:
+        print("error: no flight logs (*.mcap) given", file=sys.stderr)
+        return 2
+    rows = []
+    for i, f in enumerate(files, 1):
+        try:
+            trace = load_flight(f)
+        except (OSError, ValueError, KeyError) as e:
+            print(f"error: {f}: {e}", file=sys.stderr)
+            return 2
+        rows.append(compare(trace))
+        p, e = rows[-1]["px4"], rows[-1]["emulator"]
+        print(f"[{i}/{len(files)}] {trace['name']}: reference RMSE PX4 {p['reference_rmse_m']:.2f} m, emulator "
+              f"{e['reference_rmse_m']:.2f} m; p95 turn error {p['p95_turn_error_m']:.2f} / {e['p95_turn_error_m']:.2f} m",
+              flush=True)
+    doc = report(rows, Path(a.out), "python -m sitl_harness " + " ".join(a.argv))
+    print((Path(a.out) / "calibration.md").read_text())
+    return 0 if doc["flights"] else 1
 
 
 def _autopilot(a) -> int:
@@ -80,7 +134,12 @@ def main(argv=None) -> int:
     r.add_argument("--scene-cmd", default=SCENE_CMD, help="template, default: %(default)s")
     r.add_argument("--companion-cmd", default=COMPANION_CMD, help="template, default: %(default)s")
     r.add_argument("--companion-arg", action="append", default=[], help="extra argument appended (repeatable)")
-    r.add_argument("--autopilot", choices=["internal", "external"], default="internal")
+    r.add_argument("--autopilot", choices=["internal", "px4", "external"], default="internal",
+                   help="internal: the PX4-compatible emulator (JSBSim SIH quad); px4: start real PX4 SITL "
+                        "(SIH quadrotor) from --px4-build for this run, in a private network namespace; "
+                        "external: a PX4 you started yourself (telemetry from --mavlink)")
+    r.add_argument("--px4-build", default=None, metavar="DIR",
+                   help="px4 mode: PX4 build directory holding bin/px4 and etc/ (default: $FAFP_PX4_BUILD)")
     r.add_argument("--mavlink", default="udpin:127.0.0.1:14550", help="external mode: PX4 telemetry URL")
     r.add_argument("--mavlink-port", type=int, default=14540, help="UDP port the autopilot sends to (companion binds it)")
     r.add_argument("--autopilot-port", type=int, default=14580, help="UDP port the internal autopilot binds")
@@ -107,7 +166,17 @@ def main(argv=None) -> int:
     fa.add_argument("--mavlink-port", type=int, default=34540)
     fa.add_argument("--autopilot-port", type=int, default=34640)
     fa.add_argument("--zenoh-port", type=int, default=34740)
+    fa.add_argument("--autopilot", choices=["internal", "px4"], default="internal",
+                    help="px4: a fresh real PX4 SITL per run (link-drop is emulator-only)")
+    fa.add_argument("--px4-build", default=None, metavar="DIR", help="PX4 build directory (default: $FAFP_PX4_BUILD)")
     fa.set_defaults(fn=_faults)
+    ca = sub.add_parser("calibrate", help="the emulator against real PX4 on the setpoint streams of companion flight logs",
+                        description="Replays the setpoint stream of each companion flight log (MCAP of a flight "
+                                    "against real PX4) through the emulator and writes OUT/calibration.{json,md,png}: "
+                                    "reference RMSE, p95 turn error, lag, cross-track error, speed ratio, side by side.")
+    ca.add_argument("logs", nargs="+", help="flight logs (*.mcap) or folders searched for them")
+    ca.add_argument("--out", required=True)
+    ca.set_defaults(fn=_calibrate)
     ap = sub.add_parser("autopilot", help="run the PX4-compatible emulator alone")
     ap.add_argument("--bind", type=int, default=14580)
     ap.add_argument("--remote", type=int, default=14540)

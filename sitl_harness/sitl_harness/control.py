@@ -1,8 +1,9 @@
-"""PX4-like cascaded multicopter controller, pure (no I/O, time passed in).
+"""PX4 v1.16's cascaded multicopter controller, pure (no I/O, time passed in).
 
 position P -> velocity PID -> acceleration / tilt limit -> thrust vector -> attitude P -> rate PID ->
-mixer (control allocation to four rotor thrusts). Mirrors PX4's PositionControl / AttitudeControl /
-RateControl split; parameters come from params.py.
+mixer (control allocation to four rotor thrusts). Mirrors PX4's PositionControl (ported line by line:
+mc_pos_control/PositionControl) / AttitudeControl / RateControl split, with the position loop at
+PX4's EKF2 rate and the fitted PX4 pipeline delay; parameters come from params.py.
 
 A `Setpoint` follows PX4's trajectory_setpoint semantics: any component may be NaN. Per axis,
 a finite position is tracked (with the velocity as feed-forward), else a finite velocity, else a
@@ -12,6 +13,7 @@ finite acceleration is applied open loop, else the axis holds zero velocity.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,11 +75,48 @@ class Mixer:
         return np.clip(out + max(k, 0.0) * t_y, 0.0, self.tmax)
 
 
+def _constrain_xy(v0: np.ndarray, v1: np.ndarray, vmax: float) -> np.ndarray:
+    """PX4 ControlMath::constrainXY: |v0 + v1| <= vmax, keeping v0 (the position term) first."""
+    if np.linalg.norm(v0 + v1) <= vmax:
+        return v0 + v1
+    n0 = np.linalg.norm(v0)
+    if n0 >= vmax:
+        return v0 / n0 * vmax
+    if np.linalg.norm(v1 - v0) < 0.001:
+        return v0 / max(n0, 1e-9) * vmax
+    if n0 < 0.001:
+        return v1 / np.linalg.norm(v1) * vmax
+    u1 = v1 / np.linalg.norm(v1)
+    m = float(u1 @ v0)
+    c = float(v0 @ v0) - vmax * vmax
+    return v0 + u1 * (-m + math.sqrt(m * m - c))
+
+
+def _limit_tilt(body_z: np.ndarray, max_angle: float) -> np.ndarray:
+    """PX4 ControlMath::limitTilt about the world up axis (0, 0, 1) of the NED-negated frame."""
+    up = np.array([0.0, 0.0, 1.0])
+    dot = float(body_z @ up)
+    angle = min(math.acos(max(-1.0, min(1.0, dot))), max_angle)
+    rej = body_z - dot * up
+    if rej @ rej < 1e-7:
+        rej = np.array([1.0, 0.0, 0.0])
+    return math.cos(angle) * up + math.sin(angle) * rej / np.linalg.norm(rej)
+
+
 class PositionControl:
-    """Setpoint + state -> desired specific-force vector (NED, m/s^2) and yaw setpoint."""
+    """PX4 v1.16 PositionControl (mc_pos_control/PositionControl) for offboard trajectory setpoints.
+
+    position P (+ velocity feed-forward, horizontal speed limited with the position term first) ->
+    velocity PID on the velocity derivative low-passed at MPC_VELD_LP, + acceleration feed-forward ->
+    tilt-limited thrust vector normalised by the hover thrust, vertical priority with MPC_THR_XY_MARG,
+    vertical anti-windup and PX4's tracking anti-reset-windup in xy. Offboard setpoints reach it
+    unshaped: PX4 applies no jerk or acceleration limit (MPC_ACC_HOR, MPC_JERK_*) to them.
+    Returns the specific-force vector (NED, m/s^2) the thrust vector stands for, and the yaw setpoint.
+    """
 
     def __init__(self, cp: ControlParams, af: Airframe):
         self.cp, self.af = cp, af
+        self.hover = af.hover_thrust
         self.vel_int = np.zeros(3)
         self._vel_prev = None
         self._vel_dot = np.zeros(3)
@@ -89,38 +128,55 @@ class PositionControl:
         self._vel_dot[:] = 0.0
 
     def update(self, pos, vel, yaw, sp: Setpoint, dt: float):
-        cp = self.cp
+        cp, hover = self.cp, self.hover
         kp = np.array([cp.MPC_XY_P, cp.MPC_XY_P, cp.MPC_Z_P])
         kv_p = np.array([cp.MPC_XY_VEL_P_ACC, cp.MPC_XY_VEL_P_ACC, cp.MPC_Z_VEL_P_ACC])
         kv_i = np.array([cp.MPC_XY_VEL_I_ACC, cp.MPC_XY_VEL_I_ACC, cp.MPC_Z_VEL_I_ACC])
         kv_d = np.array([cp.MPC_XY_VEL_D_ACC, cp.MPC_XY_VEL_D_ACC, cp.MPC_Z_VEL_D_ACC])
 
-        has_pos = np.isfinite(sp.pos)
-        has_vel = np.isfinite(sp.vel)
-        has_acc = np.isfinite(sp.acc)
-        vel_ctrl = has_pos | has_vel | ~has_acc     # acceleration-only axes skip the velocity loop
-        vel_sp = np.where(has_pos, kp * (np.where(has_pos, sp.pos, 0.0) - pos), 0.0)
-        vel_sp += np.where(has_vel, sp.vel, 0.0)
-        vh = math.hypot(vel_sp[0], vel_sp[1])
-        if vh > cp.MPC_XY_VEL_MAX:
-            vel_sp[:2] *= cp.MPC_XY_VEL_MAX / vh
+        # _positionControl
+        vel_sp_pos = np.where(np.isfinite(sp.pos), kp * (np.nan_to_num(sp.pos) - pos), 0.0)
+        ff = np.where(np.isfinite(sp.vel), sp.vel, 0.0)
+        no_input = ~np.isfinite(sp.pos) & ~np.isfinite(sp.vel) & ~np.isfinite(sp.acc)
+        vel_sp = vel_sp_pos + ff
+        vel_sp[:2] = _constrain_xy(vel_sp_pos[:2], ff[:2], cp.MPC_XY_VEL_MAX)
         vel_sp[2] = min(max(vel_sp[2], -cp.MPC_Z_VEL_MAX_UP), cp.MPC_Z_VEL_MAX_DN)
+        # An axis with no setpoint at all holds zero velocity (PX4 failsafe setpoint); acceleration-only
+        # axes skip the velocity loop.
+        vel_ctrl = np.isfinite(sp.pos) | np.isfinite(sp.vel) | no_input
 
+        # velocity derivative, low-passed (MPC_VELD_LP)
         if self._vel_prev is not None and dt > 0:
             raw = (vel - self._vel_prev) / dt
-            self._vel_dot += min(1.0, dt / 0.02) * (raw - self._vel_dot)   # 20 ms low-pass
+            alpha = dt / (dt + 1.0 / (2 * math.pi * cp.MPC_VELD_LP))
+            self._vel_dot += alpha * (raw - self._vel_dot)
         self._vel_prev = vel.copy()
 
-        err = vel_sp - vel
-        acc_sp = kv_p * err + self.vel_int - kv_d * self._vel_dot
-        acc_sp = np.where(vel_ctrl, acc_sp, 0.0) + np.where(has_acc, sp.acc, 0.0)
+        # _velocityControl
+        self.vel_int[2] = min(max(self.vel_int[2], -G), G)
+        vel_err = np.where(vel_ctrl, vel_sp - vel, 0.0)
+        acc_sp = np.where(vel_ctrl, kv_p * vel_err + self.vel_int - kv_d * self._vel_dot, 0.0)
+        acc_sp += np.where(np.isfinite(sp.acc), sp.acc, 0.0)
 
-        f, saturated = self._limit(acc_sp)
-        # Conditional integration (anti-windup): only while the output is not clipped.
-        if not saturated:
-            self.vel_int += np.where(vel_ctrl, kv_i * err * dt, 0.0)
-            self.vel_int[:2] = np.clip(self.vel_int[:2], -5.0, 5.0)
-            self.vel_int[2] = min(max(self.vel_int[2], -G * 0.5), G * 0.5)
+        # _accelerationControl
+        body_z = np.array([-acc_sp[0], -acc_sp[1], G - acc_sp[2]])
+        body_z = _limit_tilt(body_z / np.linalg.norm(body_z), cp.MPC_TILTMAX_AIR)
+        thrust_ned_z = acc_sp[2] * (hover / G) - hover
+        thr = body_z * min(thrust_ned_z / float(body_z[2]), -cp.MPC_THR_MIN)
+
+        if (thr[2] >= -cp.MPC_THR_MIN and vel_err[2] >= 0.0) or (thr[2] <= -cp.MPC_THR_MAX and vel_err[2] <= 0.0):
+            vel_err[2] = 0.0
+        xy_norm = math.hypot(thr[0], thr[1])
+        z_max_sq = cp.MPC_THR_MAX ** 2 - min(xy_norm, cp.MPC_THR_XY_MARG) ** 2
+        thr[2] = max(thr[2], -math.sqrt(z_max_sq))
+        xy_max_sq = cp.MPC_THR_MAX ** 2 - thr[2] ** 2
+        xy_max = math.sqrt(xy_max_sq) if xy_max_sq > 0 else 0.0
+        if xy_norm > xy_max:
+            thr[:2] *= xy_max / xy_norm
+        produced = thr[:2] * (G / hover)
+        if acc_sp[:2] @ acc_sp[:2] > produced @ produced:
+            vel_err[:2] -= (2.0 / kv_p[0]) * (acc_sp[:2] - produced)
+        self.vel_int += np.where(vel_ctrl, vel_err * kv_i * dt, 0.0)
 
         if math.isfinite(sp.yaw):
             yaw_sp = sp.yaw
@@ -132,26 +188,9 @@ class PositionControl:
                 self.yaw_hold = wrap_pi(self.yaw_hold + sp.yawspeed * dt)
             yaw_sp = self.yaw_hold
         yawspeed_ff = sp.yawspeed if math.isfinite(sp.yawspeed) else 0.0
+        # Normalised thrust -> specific force: full collective thrust is 4 rotors at SIH_T_MAX.
+        f = thr * (4 * self.af.rotor_thrust_max / self.af.mass)
         return f, yaw_sp, yawspeed_ff
-
-    def _limit(self, acc_sp):
-        """Specific force f = acc - g, tilt- and thrust-limited with vertical priority."""
-        cp, af = self.cp, self.af
-        f = acc_sp - np.array([0.0, 0.0, G])
-        f_max = cp.MPC_THR_MAX * 4 * af.rotor_thrust_max / af.mass
-        f_min = cp.MPC_THR_MIN * 4 * af.rotor_thrust_max / af.mass
-        saturated = False
-        fz = -f[2]                                  # upward specific force demanded
-        if fz < f_min:
-            fz, saturated = f_min, True
-        if fz > f_max:
-            fz, saturated = f_max, True
-        fh = math.hypot(f[0], f[1])
-        fh_max = min(fz * math.tan(cp.MPC_TILTMAX_AIR), math.sqrt(max(f_max ** 2 - fz ** 2, 0.0)))
-        scale = 1.0
-        if fh > fh_max:
-            scale, saturated = (fh_max / fh if fh > 1e-9 else 0.0), True
-        return np.array([f[0] * scale, f[1] * scale, -fz]), saturated
 
 
 def thrust_to_attitude(f, yaw_sp: float) -> np.ndarray:
@@ -219,11 +258,18 @@ class MulticopterController:
         self.mixer = Mixer(af)
         self.last_f = np.array([0.0, 0.0, -G])
         self.last_r_sp = np.eye(3)
+        self._pos_period = 1.0 / cp.POS_LOOP_HZ
+        self._pos_out = None
+        self._since_pos = 0.0
+        self._clock = 0.0
+        self._sp_line: deque = deque()     # (time, setpoint): the setpoint reaches the loops PIPELINE_DELAY_S late
 
     def reset(self) -> None:
         self.pos_ctl.reset()
         self.rate_ctl.reset()
         self.pos_ctl.yaw_hold = None
+        self._pos_out = None
+        self._since_pos = 0.0
 
     def update(self, state, sp: Setpoint, dt: float, armed: bool, idle: bool) -> np.ndarray:
         if not armed:
@@ -232,12 +278,21 @@ class MulticopterController:
         if idle:
             self.reset()
             return np.full(4, self.IDLE_FRACTION * self.af.rotor_thrust_max)
-        f, yaw_sp, yawspeed_ff = self.pos_ctl.update(state.pos, state.vel, state.euler[2], sp, dt)
+        self._clock += dt
+        self._sp_line.append((self._clock, sp))
+        while len(self._sp_line) > 1 and self._sp_line[1][0] <= self._clock - self.cp.PIPELINE_DELAY_S:
+            self._sp_line.popleft()
+        sp = self._sp_line[0][1]
+        self._since_pos += dt
+        if self._pos_out is None or self._since_pos >= self._pos_period - 1e-9:
+            self._pos_out = self.pos_ctl.update(state.pos, state.vel, state.euler[2], sp, self._since_pos)
+            self._since_pos = 0.0
+        f, yaw_sp, yawspeed_ff = self._pos_out
         r = euler_to_dcm(*state.euler)
         r_sp = thrust_to_attitude(f, yaw_sp)
         self.last_f, self.last_r_sp = f, r_sp
         rates_sp = self.att_ctl.update(r, r_sp, yawspeed_ff)
         torque = self.rate_ctl.update(state.rates, rates_sp, dt)
-        # Collective thrust: projection of the demanded force on the current body z axis.
-        thrust = self.af.mass * max(float(-(r[:, 2] @ f)), 0.0)
+        # Collective thrust: PX4 commands |thrust vector| along the body z axis (thrustToAttitude).
+        thrust = self.af.mass * float(np.linalg.norm(f))
         return self.mixer.mix(thrust, torque)

@@ -4,6 +4,11 @@ Same read interface as Autopilot (snapshot / drain_truth / drain_setpoints), fil
 HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE and POSITION_TARGET_LOCAL_NED. Listen on PX4's GCS link
 (default `udpin:127.0.0.1:14550`) so the companion keeps the offboard link (14540) to itself.
 PX4's local origin is taken as the scene's home (the vehicle must boot at uav_start).
+
+With `ground_truth_url` (SIH's display link, `udpin:127.0.0.1:19410`, HIL_STATE_QUATERNION at 25 Hz),
+`drain_truth()` returns the simulator's true state (NED from the first sample, where the vehicle rests
+after boot), so contacts are judged on where the vehicle really was; `snapshot()` stays PX4's own
+estimate, the state the flight stack and the companion see. Without it both are the estimate.
 """
 
 from __future__ import annotations
@@ -20,10 +25,18 @@ from .frames import euler_to_quat
 
 
 class ExternalVehicle:
-    def __init__(self, url: str = "udpin:127.0.0.1:14550", source_system: int = 245):
+    def __init__(self, url: str = "udpin:127.0.0.1:14550", source_system: int = 245,
+                 ground_truth_url: str | None = None):
         from pymavlink import mavutil
 
         self.conn = mavutil.mavlink_connection(url, source_system=source_system, dialect="common")
+        self.gt_conn = (mavutil.mavlink_connection(ground_truth_url, source_system=source_system, dialect="common")
+                        if ground_truth_url else None)
+        self._gt = deque(maxlen=200000)
+        self._gt_ref = None
+        self._gt_last = None
+        self.ground_truth_samples = 0
+        self._gt_thread = threading.Thread(target=self._run_gt, name="px4-ground-truth", daemon=True)
         self._lock = threading.Lock()
         self._truth = deque(maxlen=200000)
         self._setpoints = deque(maxlen=200000)
@@ -37,22 +50,74 @@ class ExternalVehicle:
 
     def start(self):
         self._thread.start()
+        if self.gt_conn is not None:
+            self._gt_thread.start()
         return self
 
     def stop(self):
         self._stop.set()
         self._thread.join(timeout=3.0)
         self.conn.close()
+        if self.gt_conn is not None:
+            self._gt_thread.join(timeout=3.0)
+            self.gt_conn.close()
+
+    @property
+    def truth_source(self) -> str:
+        return "sih_ground_truth" if self.ground_truth_samples else "px4_estimate"
 
     def snapshot(self):
         with self._lock:
             return self._snapshot
 
-    def drain_truth(self):
+    def true_snapshot(self):
+        """The latest SIH ground-truth sample, or None without one."""
         with self._lock:
+            return self._gt_last
+
+    def drain_truth(self):
+        """Ground truth when SIH reports it, else PX4's estimate."""
+        with self._lock:
+            src = self._gt if self.ground_truth_samples else self._truth
+            out = list(src)
+            src.clear()
+        return out
+
+    def drain_estimate(self):
+        """PX4's own estimate, while ground truth is what drain_truth returns (else nothing)."""
+        with self._lock:
+            if not self.ground_truth_samples:
+                return []
             out = list(self._truth)
             self._truth.clear()
         return out
+
+    def _run_gt(self) -> None:
+        while not self._stop.is_set():
+            msg = self.gt_conn.recv_match(type="HIL_STATE_QUATERNION", blocking=True, timeout=0.1)
+            if msg is not None:
+                self.handle_ground_truth(msg, time.time())
+
+    def handle_ground_truth(self, msg, stamp: float) -> None:
+        """Fold one HIL_STATE_QUATERNION (SIH's true state) into the ground-truth record (public for tests)."""
+        lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
+        if self._gt_ref is None:
+            self._gt_ref = (lat, lon, alt)
+        lat0, lon0, alt0 = self._gt_ref
+        r = 6371000.0             # PX4 MapProjection's earth radius: the EKF's local frame uses the same
+        pos = np.array([math.radians(lat - lat0) * r, math.radians(lon - lon0) * r * math.cos(math.radians(lat0)),
+                        -(alt - alt0)])
+        vel = np.array([msg.vx, msg.vy, msg.vz]) * 1e-2
+        w, x, y, z = msg.attitude_quaternion
+        euler = np.array([math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+                          math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
+                          math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))])
+        t = Truth(stamp, msg.time_usec * 1e-6, pos, vel, np.array([w, x, y, z]), euler, self._armed,
+                  self._custom_mode, self._landed)
+        with self._lock:
+            self._gt.append(t)
+            self._gt_last = t
+            self.ground_truth_samples += 1
 
     def drain_setpoints(self):
         with self._lock:

@@ -428,13 +428,14 @@ def make(name: str) -> Fault:
 
 # ---- the sweep ------------------------------------------------------------------------------------
 def run_one(scenario: str, episode: int, out: Path, *, companion: str, mission: Path, ports: tuple[int, int, int],
-            ready_timeout_s: float = 60.0) -> dict:
+            ready_timeout_s: float = 60.0, autopilot: str = "internal", px4_build: str | None = None) -> dict:
     from .runner import RunConfig, Runner
 
     fault = make(scenario)
     mav, ap, zen = ports
     cfg = RunConfig(out=out, companion=companion, mission=mission, episode=episode, mavlink_port=mav,
-                    autopilot_port=ap, zenoh_endpoint=f"tcp/127.0.0.1:{zen}", ready_timeout_s=ready_timeout_s)
+                    autopilot_port=ap, zenoh_endpoint=f"tcp/127.0.0.1:{zen}", ready_timeout_s=ready_timeout_s,
+                    autopilot=autopilot, px4_build=px4_build)
     if hasattr(fault, "configure"):
         fault.configure(cfg)
     result = Runner(cfg, faults=fault).run()
@@ -494,7 +495,12 @@ def port_triple(base: tuple[int, int, int], k: int) -> tuple[int, int, int]:
 
 
 def sweep(scenarios, reps: int, out: Path, *, companion: str, mission: Path, first_episode: int = 0,
-          ports=(34540, 34640, 34740), command: str = "") -> dict:
+          ports=(34540, 34640, 34740), command: str = "", autopilot: str = "internal",
+          px4_build: str | None = None) -> dict:
+    """`autopilot="px4"`: every run starts a fresh real PX4 (the caller is already in a private network
+    namespace); link-drop needs the emulator's link blackout and is refused there."""
+    if autopilot == "px4" and "link-drop" in scenarios:
+        raise ValueError("link-drop cuts the emulated autopilot's own link; with real PX4 use kill, zenoh-restart or flood")
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(sc, first_episode + i) for sc in scenarios for i in range(reps)]
     rows, t_start, done_here = [], time.time(), 0
@@ -506,10 +512,11 @@ def sweep(scenarios, reps: int, out: Path, *, companion: str, mission: Path, fir
             print(f"[{k}/{len(jobs)}] {sc} ep {ep}: {'PASS' if rows[-1].get('pass') else 'FAIL'} (kept)", flush=True)
             continue
         t0 = time.time()
-        rep = run_one(sc, ep, d, companion=companion, mission=mission, ports=port_triple(ports, k))
+        kw = {"companion": companion, "mission": mission, "autopilot": autopilot, "px4_build": px4_build}
+        rep = run_one(sc, ep, d, ports=port_triple(ports, k), **kw)
         if rep.get("status") == "error" and "ports in use" in (rep.get("message") or ""):
             time.sleep(5.0)
-            rep = run_one(sc, ep, d, companion=companion, mission=mission, ports=port_triple(ports, k + 15))
+            rep = run_one(sc, ep, d, ports=port_triple(ports, k + 15), **kw)
         d.mkdir(parents=True, exist_ok=True)
         f.write_text(json.dumps(rep, indent=2))
         rows.append(rep)

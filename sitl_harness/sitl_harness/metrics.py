@@ -6,7 +6,8 @@ Samples t_k = k*dt, k = 1..T, T = replans*k_exec (rollout time, t = 0 at episode
   ((k-1)dt, k dt], checked densely along the recorded true path (<= 2 cm spacing).
 - s_k = (1 - h_k) * 1{d_k <= r};  STT@r = mean_k s_k;  STR@r = 1{sum h = 0} * 1{d_T <= r}.
 - CR = 1 if any h_k (episode collision), with the per-sample collision fraction alongside.
-- reference RMSE: latest commanded position setpoint (at or before t_k) vs the vehicle position.
+- reference RMSE: latest commanded position setpoint (at or before t_k) vs the vehicle position in the
+  setpoints' own frame (the autopilot's estimate, when it differs from the truth as with real PX4).
 - target RMSE: sqrt(mean d_k^2).
 """
 
@@ -23,8 +24,9 @@ def _interp(t_query, t, x):
     return np.column_stack([np.interp(t_query, t, x[:, i]) for i in range(x.shape[1])])
 
 
-def compute_metrics(scene, truth_t, truth_p, sp_t=(), sp_p=(), radius: float = 8.0) -> dict:
-    """truth_* : rollout times (N,) and ENU positions (N, 3); sp_*: setpoint times and ENU positions."""
+def compute_metrics(scene, truth_t, truth_p, sp_t=(), sp_p=(), radius: float = 8.0, est_t=None, est_p=None) -> dict:
+    """truth_* : rollout times (N,) and ENU positions (N, 3); sp_*: setpoint times and ENU positions;
+    est_*: the vehicle as the autopilot estimates it, the frame its setpoints are in (default: the truth)."""
     truth_t = np.asarray(truth_t, dtype=float)
     truth_p = np.asarray(truth_p, dtype=float).reshape(-1, 3)
     steps = scene.replans * scene.k_exec
@@ -74,7 +76,9 @@ def compute_metrics(scene, truth_t, truth_p, sp_t=(), sp_p=(), radius: float = 8
         idx = np.searchsorted(sp_t, tk, side="right") - 1
         ok = idx >= 0
         if ok.any():
-            err = np.linalg.norm(sp_p[idx[ok]] - uav[ok], axis=1)
+            own = uav if est_t is None or len(est_t) < 2 else _interp(tk, np.asarray(est_t, float),
+                                                                      np.asarray(est_p, float).reshape(-1, 3))
+            err = np.linalg.norm(sp_p[idx[ok]] - own[ok], axis=1)
             out["reference_rmse_m"] = float(math.sqrt(np.mean(err ** 2)))
             out["reference_samples"] = int(ok.sum())
     return out

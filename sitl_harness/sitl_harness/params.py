@@ -1,10 +1,11 @@
 """All vehicle, controller and commander parameters in one place.
 
-Names follow PX4 where PX4 has the parameter (``MPC_*``, ``MC_*``, ``COM_*``), with PX4's default
-values, so a reader can compare the emulator with a real PX4 1.16 quadrotor. Units are SI unless the
-name says otherwise. Rate-loop gains are in *physical* units (angular acceleration per rate error),
-because the emulator's mixer works in newtons; PX4's normalised MC_*RATE_* gains scale with the
-airframe's torque authority and are not portable.
+Names follow PX4 where PX4 has the parameter (``MPC_*``, ``MC_*``, ``COM_*``), with PX4 v1.16's default
+values, and the airframe is PX4's SIH quadrotor X (``SIH_*`` defaults), so the emulator flies what real
+PX4 SITL with ``sihsim_quadx`` flies (docs/results/px4_calibration: the two side by side on the same
+setpoint streams). Units are SI unless the name says otherwise. Rate-loop gains are in *physical* units
+(angular acceleration per rate error), because the emulator's mixer works in newtons; they are PX4's
+normalised MC_*RATE_* defaults times the SIH airframe's torque authority (see ControlParams).
 
 Tests shorten the commander timers (e.g. ``COM_FAIL_ACT_T``) with ``dataclasses.replace``.
 """
@@ -17,18 +18,25 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class Airframe:
-    """Physical quad, matching aircraft/fafp_quad/fafp_quad.xml (keep the two in sync)."""
+    """PX4's SIH quadrotor X (`sihsim_quadx`, default SIH_* parameters), matching
+    aircraft/sih_quadx/sih_quadx.xml (keep the two in sync): the airframe real PX4 v1.16 SITL flies."""
 
-    mass: float = 1.5                      # kg (Iris)
-    inertia: tuple = (0.029125, 0.029125, 0.055225)  # kg m^2, body x/y/z
-    arm: float = 0.25                      # m, rotor distance from the CG (X layout, 45 deg)
-    rotor_thrust_max: float = 7.5          # N per rotor: hover at ~49 % thrust
-    rotor_km: float = 0.016                # m, reaction torque per newton of thrust
-    motor_tau: float = 0.02                # s, first-order motor spin-up lag
+    mass: float = 1.0                      # kg (SIH_MASS)
+    inertia: tuple = (0.025, 0.025, 0.030)  # kg m^2, body x/y/z (SIH_IXX/IYY/IZZ)
+    rotor_thrust_max: float = 5.0          # N per rotor (SIH_T_MAX): hover at 49 % thrust
+    rotor_km: float = 0.02                 # m, reaction torque per newton (SIH_Q_MAX / SIH_T_MAX)
+    motor_tau: float = 0.05                # s, first-order motor lag (SIH_T_TAU)
+    drag_kdv: float = 1.0                  # N/(m/s), linear drag on the earth-frame velocity (SIH_KDV; in the XML)
+    drag_kdw: float = 0.025                # N m/(rad/s), angular damping (SIH_KDW; in the XML)
     rest_agl: float = 0.0975               # m, CG height above ground when resting on the feet
-    # PX4 quad X order: 1 FR, 2 RL, 3 FL, 4 RR; spin +1 = CCW seen from above.
-    rotor_xy: tuple = ((0.1768, 0.1768), (-0.1768, -0.1768), (0.1768, -0.1768), (-0.1768, 0.1768))
+    # PX4 quad X order: 1 FR, 2 RL, 3 FL, 4 RR (SIH_L_ROLL = SIH_L_PITCH = 0.2 m); spin +1 = CCW from above.
+    rotor_xy: tuple = ((0.2, 0.2), (-0.2, -0.2), (0.2, -0.2), (-0.2, 0.2))
     rotor_spin: tuple = (1, 1, -1, -1)
+
+    @property
+    def hover_thrust(self) -> float:
+        """Collective thrust fraction that holds the vehicle (what PX4's hover-thrust estimator converges to)."""
+        return self.mass * 9.80665 / (4 * self.rotor_thrust_max)
 
 
 @dataclass(frozen=True)
@@ -50,9 +58,17 @@ class ControlParams:
     MPC_Z_VEL_MAX_UP: float = 3.0          # m/s
     MPC_Z_VEL_MAX_DN: float = 1.5          # m/s
     MPC_TILTMAX_AIR: float = math.radians(45.0)
-    MPC_THR_HOVER: float = 0.49            # fraction of total thrust, used to seed the z integrator
     MPC_THR_MIN: float = 0.12              # collective thrust floor in flight
     MPC_THR_MAX: float = 1.0
+    MPC_THR_XY_MARG: float = 0.3           # horizontal thrust kept when the vertical saturates
+    MPC_VELD_LP: float = 5.0               # Hz, low-pass of the velocity derivative (the D term)
+    # mc_pos_control runs on every EKF2 output: EKF2_PREDICT_US 10 ms -> 100 Hz (on the 250 Hz physics
+    # clock: every third step; the inner loops run every step, the thrust setpoint is held between).
+    POS_LOOP_HZ: float = 100.0
+    # Not a PX4 parameter: the setpoint-to-response delay of PX4 SITL beyond the emulator's loops
+    # (MAVLink receive -> trajectory_setpoint -> next EKF2 cycle -> telemetry back), fitted so the
+    # emulator's lag matches real PX4's on the reference flights (docs/results/px4_calibration).
+    PIPELINE_DELAY_S: float = 0.06
     MPC_LAND_SPEED: float = 0.7            # m/s, AUTO.LAND descent
     MPC_TKO_SPEED: float = 1.5             # m/s, AUTO.TAKEOFF climb
     MIS_TAKEOFF_ALT: float = 2.5           # m, default take-off altitude
@@ -65,11 +81,14 @@ class ControlParams:
     MC_ROLLRATE_MAX: float = math.radians(220.0)
     MC_PITCHRATE_MAX: float = math.radians(220.0)
     MC_YAWRATE_MAX: float = math.radians(200.0)
-    # rate PID in rad/s^2 per rad/s (physical units, see module doc)
-    RATE_P: tuple = (22.0, 22.0, 8.0)
-    RATE_I: tuple = (10.0, 10.0, 3.0)
-    RATE_D: tuple = (0.35, 0.35, 0.0)
-    RATE_I_LIM: tuple = (8.0, 8.0, 5.0)    # rad/s^2 integrator clamp
+    # Rate PID in rad/s^2 per rad/s: PX4's defaults MC_ROLLRATE_P/I/D 0.15/0.2/0.003, MC_YAWRATE_P/I
+    # 0.2/0.1, MC_RR_INT_LIM / MC_YR_INT_LIM 0.3, times the SIH quad's torque authority per unit of
+    # PX4's normalised torque (control allocation scales roll/pitch to 1/sqrt(2) per rotor, yaw to 1):
+    # roll/pitch 4 * 0.707 * 5 N * 0.2 m / 0.025 kg m^2 = 113 rad/s^2, yaw 4 * 0.1 N m / 0.030 = 13.3.
+    RATE_P: tuple = (17.0, 17.0, 2.67)
+    RATE_I: tuple = (22.6, 22.6, 1.33)
+    RATE_D: tuple = (0.34, 0.34, 0.0)
+    RATE_I_LIM: tuple = (34.0, 34.0, 4.0)  # rad/s^2 integrator clamp
 
 
 @dataclass(frozen=True)

@@ -50,7 +50,8 @@ class RunConfig:
     scene_cmd: str = SCENE_CMD
     companion_cmd: str = COMPANION_CMD
     companion_args: list = field(default_factory=list)
-    autopilot: str = "internal"               # or "external"
+    autopilot: str = "internal"               # "internal" (emulator), "px4" (starts real PX4 SITL) or "external"
+    px4_build: str | None = None              # px4 mode: PX4 build directory (else $FAFP_PX4_BUILD)
     mavlink_url: str = "udpin:127.0.0.1:14550"  # external mode: PX4 telemetry (GCS link)
     mavlink_port: int = 14540                 # where the autopilot sends (the companion binds it)
     autopilot_port: int = 14580               # the internal autopilot's own port, as PX4's
@@ -99,7 +100,7 @@ class Runner:
         self.proc = self.session = self.sensors = self.companion_log = None
         self.out = Path(cfg.out)
         self.events: list[dict] = []
-        self.truth, self.setpoints = [], []
+        self.truth, self.setpoints, self.estimate = [], [], []   # estimate: only where it differs from truth
         self.scene = None
         self.wall_zero = None
 
@@ -146,9 +147,13 @@ class Runner:
         result = {"schema": "fafp.sitl_result.v1", "status": "error", "message": "", "config": _jsonable(asdict(cfg))}
         vehicle = session = sensors = proc = None
         log = None
+        self.px4 = None
         try:
             scene = self.prepare_scene()
             result.update(mission=scene.mission, episode=scene.episode, seed=scene.seed, profile=cfg.profile)
+            if cfg.autopilot == "px4":
+                from .px4_sitl import OFFBOARD_PORT
+                cfg.mavlink_port = OFFBOARD_PORT    # PX4 instance 0 sends there; the run has its own netns
             if cfg.profile not in PROFILES:
                 raise RunError(f"unknown sensor profile {cfg.profile!r} (choose from {sorted(PROFILES)})")
             self._preflight()
@@ -185,6 +190,10 @@ class Runner:
                                            "received": vehicle.received,
                                            "signing_ignored": vehicle.signing_counts()}
                 vehicle.stop()
+            if self.px4 is not None:
+                result["px4"] = {**self.px4.stop(), "build": str(self.px4.build), "log": "px4.log",
+                                 "ready_s": getattr(self, "px4_ready_s", None),
+                                 "truth_source": vehicle.truth_source if vehicle is not None else None}
             if log is not None:
                 log.close()
         if self.scene is not None:
@@ -232,7 +241,19 @@ class Runner:
             from .external import ExternalVehicle
             self.event("external_autopilot", url=cfg.mavlink_url)
             return ExternalVehicle(cfg.mavlink_url).start()
-        raise RunError(f"--autopilot must be internal or external, got {cfg.autopilot!r}")
+        if cfg.autopilot == "px4":
+            from .external import ExternalVehicle
+            from .px4_sitl import GCS_URL, GROUND_TRUTH_URL, Px4Error, Px4Sitl, resolve_build
+            try:
+                self.px4 = Px4Sitl(resolve_build(cfg.px4_build), self.out / "px4", self.out / "px4.log").start()
+                self.event("px4_started", pid=self.px4.proc.pid, build=str(self.px4.build))
+                vehicle = ExternalVehicle(GCS_URL, ground_truth_url=GROUND_TRUTH_URL).start()
+                self.px4_ready_s = self.px4.wait_ready()
+            except Px4Error as e:
+                raise RunError(str(e)) from None
+            self.event("px4_ready", after_s=round(self.px4_ready_s, 2))
+            return vehicle
+        raise RunError(f"--autopilot must be internal, px4 or external, got {cfg.autopilot!r}")
 
     def _start_companion(self, log):
         cfg = self.cfg
@@ -249,10 +270,17 @@ class Runner:
             raise RunError(f"cannot start companion {cmd[0]!r}: {e}") from None
 
     def _pose(self, vehicle):
+        """Where the sensors are: the true pose, plus the offset of the vehicle's estimate from it when
+        the vehicle has both (real PX4 with SIH ground truth); else the one state it reports."""
         snap = vehicle.snapshot()
         if snap is None:
             return None
-        return ned_to_enu(snap.pos, self.scene.home_enu), yaw_ned_to_enu(float(snap.euler[2]))
+        est = ned_to_enu(snap.pos, self.scene.home_enu)
+        true = vehicle.true_snapshot() if hasattr(vehicle, "true_snapshot") else None
+        if true is None:
+            return est, yaw_ned_to_enu(float(snap.euler[2]))
+        pos = ned_to_enu(true.pos, self.scene.home_enu)
+        return pos, yaw_ned_to_enu(float(true.euler[2])), est - pos
 
     def _fly(self, vehicle, proc) -> tuple[str, str]:
         cfg, scene = self.cfg, self.scene
@@ -301,6 +329,8 @@ class Runner:
     def _collect(self, vehicle) -> None:
         self.truth.extend(vehicle.drain_truth())
         self.setpoints.extend(vehicle.drain_setpoints())
+        if hasattr(vehicle, "drain_estimate"):
+            self.estimate.extend(vehicle.drain_estimate())
 
     def _stop_companion(self, proc) -> dict:
         if proc is None:
@@ -330,7 +360,10 @@ class Runner:
         sp_pos = np.array([ned_to_enu(s.pos, home) for s in self.setpoints]).reshape(-1, 3)
         zero = self.wall_zero
         if zero is not None:
-            m = compute_metrics(scene, stamps - zero, pos, sp_stamps - zero if len(sp_stamps) else [], sp_pos)
+            est_t = np.array([t.stamp for t in self.estimate]) - zero if self.estimate else None
+            est_p = np.array([ned_to_enu(t.pos, home) for t in self.estimate]) if self.estimate else None
+            m = compute_metrics(scene, stamps - zero, pos, sp_stamps - zero if len(sp_stamps) else [], sp_pos,
+                                est_t=est_t, est_p=est_p)
             result["metrics"] = m
         else:
             result["metrics"] = None

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sweep import bootstrap, run_one, run_pool
+from .sweep import add_autopilot_args, autopilot_run_args, bootstrap, run_one, run_pool
 
 LAT = lambda s: ["--target-latency", str(s), "--lidar-latency", str(s)]  # noqa: E731  observation latency, both inputs
 PROFILES = {
@@ -98,7 +98,9 @@ def main(argv=None) -> int:
     p.add_argument("--profiles", help="comma-separated subset of the level's profiles")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--port-base", type=int, default=32000)
+    add_autopilot_args(p)
     a = p.parse_args(argv)
+    ap_args = autopilot_run_args(a)
     profiles = PROFILES[a.level]
     if a.profiles:
         unknown = set(a.profiles.split(",")) - set(profiles)
@@ -109,7 +111,7 @@ def main(argv=None) -> int:
     jobs = [(prof, split, ep) for prof in profiles for split in SETTINGS for ep in range(a.episodes)]
     results = {prof: {s: [] for s in SETTINGS} for prof in profiles}
     companion = str(Path(a.companion).resolve())
-    run = lambda j, slot: run_one(root, companion, a.out / j[0], j[1], j[2], slot, profiles[j[0]], a.port_base)  # noqa: E731
+    run = lambda j, slot: run_one(root, companion, a.out / j[0], j[1], j[2], slot, ap_args + profiles[j[0]], a.port_base)  # noqa: E731
     for (prof, split, _), r in run_pool(jobs, a.jobs, run, lambda j: f"{j[0]} {j[1]} ep {j[2]}"):
         results[prof][split].append(r)
     table = {prof: {s: summarise(rs) for s, rs in by.items()} for prof, by in results.items()}

@@ -45,6 +45,22 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
     return json.loads(res.read_text()) if res.exists() else {"status": "error", "message": "no result.json"}
 
 
+def add_autopilot_args(p: argparse.ArgumentParser) -> None:
+    """`--autopilot internal|px4` and `--px4-build`, shared by the sweep and the stress tests."""
+    p.add_argument("--autopilot", choices=["internal", "px4"], default="internal",
+                   help="internal: the emulator; px4: a fresh real PX4 SITL (SIH) per run, in its own network namespace")
+    p.add_argument("--px4-build", default=None, metavar="DIR",
+                   help="px4: PX4 build directory with bin/px4 and etc/ (default: $FAFP_PX4_BUILD)")
+
+
+def autopilot_run_args(a) -> list[str]:
+    """The `sitl_harness run` arguments for the chosen autopilot; checks a PX4 build up front."""
+    if a.autopilot != "px4":
+        return []
+    from .px4_sitl import resolve_build
+    return ["--autopilot", "px4", "--px4-build", str(resolve_build(a.px4_build))]
+
+
 def run_pool(jobs: list, n_jobs: int, run, label) -> list:
     """Run `run(job, slot)` for every job, `n_jobs` at a time, each with its own port slot
     (0..n_jobs-1), with a progress line; returns [(job, result)] in completion order."""
@@ -91,6 +107,10 @@ def aggregate(results: dict[str, list[dict]]) -> dict:
             vals = np.array([r["metrics"][key] for r in ok if r["metrics"].get(key) is not None], dtype=float)
             m, se, lo, hi = bootstrap(vals)
             row[key] = {"mean": m, "se": se, "lo": lo, "hi": hi, "n": int(len(vals))}
+        clear = [r["metrics"]["min_clearance_m"] for r in ok if r["metrics"].get("min_clearance_m") is not None]
+        row["contact_runs"] = sum(1 for r in ok if r["metrics"].get("cr"))
+        row["lowest_clearance_m"] = float(min(clear)) if clear else float("nan")
+        row["runs_below_half"] = sum(1 for r in ok if (r["metrics"].get("stt@8") or 0.0) < 0.5)
         table[g] = row
     return table
 
@@ -100,6 +120,10 @@ def markdown(table: dict) -> str:
     for g, row in table.items():
         cells = [f"{row[k]['mean']:.2f} ({row[k]['se']:.2f}) [{row[k]['lo']:.2f}, {row[k]['hi']:.2f}]" for k, _ in METRICS]
         lines.append(f"| {g} | {row['runs']} ({row['completed']}) | " + " | ".join(cells) + " |")
+    lines += ["", "| Split | runs with contact | lowest min clearance (m) | runs below STT@8 0.5 |", "|---|---|---|---|"]
+    for g, row in table.items():
+        lines.append(f"| {g} | {row.get('contact_runs', 0)} | {row.get('lowest_clearance_m', float('nan')):.2f} | "
+                     f"{row.get('runs_below_half', 0)} |")
     lines += ["", "Paper (PX4 SITL via Isaac Sim/Pegasus, means):", "",
               "| Split | " + " | ".join(t for _, t in METRICS) + " |", "|---|" + "---|" * len(METRICS)]
     for g, row in PAPER.items():
@@ -137,7 +161,9 @@ def main(argv=None) -> int:
     p.add_argument("--ood", type=int, default=60, help="OOD combined-wall episodes (0..N-1)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
+    add_autopilot_args(p)
     a = p.parse_args(argv)
+    a.run_arg = autopilot_run_args(a) + a.run_arg
     root = Path(__file__).resolve().parents[2]
     jobs = [("ID", e) for e in range(a.id)] + [("OOD", e) for e in range(a.ood)]
     results: dict[str, list[dict]] = {"ID": [], "OOD": []}

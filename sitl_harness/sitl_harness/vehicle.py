@@ -1,6 +1,6 @@
 """JSBSim quadrotor: rotor thrusts in, true state out (PX4 local NED, origin = boot position on the ground).
 
-The model (aircraft/fafp_quad) has no propulsion or FCS of its own; this class applies motor lag and
+The model (aircraft/sih_quadx) has no propulsion or FCS of its own; this class applies motor lag and
 writes rotor forces / reaction torques into JSBSim's external_reactions properties every step.
 """
 
@@ -57,8 +57,8 @@ class QuadFDM:
             fdm.set_debug_level(0)
             for setter in (fdm.set_aircraft_path, fdm.set_engine_path, fdm.set_systems_path):
                 setter(AIRCRAFT_DIR)
-            if not fdm.load_model("fafp_quad"):
-                raise RuntimeError("JSBSim could not load aircraft/fafp_quad")
+            if not fdm.load_model("sih_quadx"):
+                raise RuntimeError("JSBSim could not load aircraft/sih_quadx")
             fdm.set_dt(self.dt)
             fdm["ic/lat-geod-deg"] = self.params.home_lat_deg
             fdm["ic/long-gc-deg"] = self.params.home_lon_deg

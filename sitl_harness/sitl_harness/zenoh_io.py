@@ -53,7 +53,10 @@ class EpisodeClock:
 class SensorPublisher:
     """Publishes `<prefix>/target/track` and `<prefix>/lidar/points` at fixed rates.
 
-    `truth()` returns the vehicle's (position ENU, yaw ENU) or None. Target samples start once the
+    `truth()` returns the vehicle's (position ENU, yaw ENU) or None, optionally with a third element:
+    the offset (ENU) of the frame the vehicle believes it is in (estimate - truth). Lidar points are
+    cast from the true pose and, with the target, published in the believed frame, as a body-mounted
+    sensor read through the vehicle's own state estimate would report them. Target samples start once the
     episode clock is set: first the history window [t0, t) at once, stamped at the times they were
     observed (as if the companion had been watching the target already, exactly the benchmark's
     start state), then in real time; lidar scans run from the start. Latency delays the
@@ -111,26 +114,28 @@ class SensorPublisher:
                 pose = self.truth()
                 if pose is not None:
                     t_cpu = time.perf_counter()
+                    off = _offset(pose)
                     pts = scan(self.scene, pose[0], pose[1], self.profile, self.rng)
-                    payload = encode_pointcloud(pts, now, pose[0], pose[1])
+                    payload = encode_pointcloud(pts + off if len(pts) else pts, now, np.asarray(pose[0]) + off, pose[1])
                     self.lidar_seconds += time.perf_counter() - t_cpu
                     heapq.heappush(queue, (now + self.lidar_latency, seq, "lidar", payload))
                     seq += 1
             if now >= next_track:
                 next_track = max(next_track + self.target_period, now - self.target_period)
                 t = self.clock.rollout_time(now)
+                off = _offset(self.truth())
                 if t is not None and not backfilled:
                     backfilled = True
                     for tk in np.arange(self.scene.target_t0, t, self.target_period):
                         p, v = observe(self.scene, float(tk), self.profile.target_pos_noise_m,
                                        self.profile.target_vel_noise_mps, self.rng)
                         heapq.heappush(queue, (now + self.target_latency, seq, "track",
-                                               encode_track(now - (t - float(tk)), p, v)))
+                                               encode_track(now - (t - float(tk)), p + off, v)))
                         seq += 1
                 if t is not None and self.scene.target_t0 <= t <= t_stop:
                     p, v = observe(self.scene, t, self.profile.target_pos_noise_m,
                                    self.profile.target_vel_noise_mps, self.rng)
-                    heapq.heappush(queue, (now + self.target_latency, seq, "track", encode_track(now, p, v)))
+                    heapq.heappush(queue, (now + self.target_latency, seq, "track", encode_track(now, p + off, v)))
                     seq += 1
             while queue and queue[0][0] <= time.time():
                 _, _, kind, payload = heapq.heappop(queue)
@@ -143,3 +148,10 @@ class SensorPublisher:
                 self.counts[kind] += 1
             wake = min(next_track, next_lidar, queue[0][0] if queue else math.inf)
             self._stop.wait(max(0.0, min(wake - time.time(), 0.05)))
+
+
+def _offset(pose) -> np.ndarray:
+    """The believed-frame offset of a `truth()` pose (zero when it has none)."""
+    if pose is None or len(pose) < 3 or pose[2] is None:
+        return np.zeros(3)
+    return np.asarray(pose[2], dtype=float)

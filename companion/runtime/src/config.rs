@@ -295,6 +295,15 @@ pub struct SetpointCfg {
     /// Look-ahead of `travel` (s); closer than 0.5 m of travel → face the target.
     #[serde(default = "d_yaw_lookahead")]
     pub yaw_lookahead_s: f64,
+    /// Linear drag per unit mass of the vehicle (1/s), fed forward as k·v in the sent acceleration
+    /// (see `Setpoint::with_drag_feedforward`); 0 = off.
+    #[serde(default = "d_drag_ff")]
+    pub drag_feedforward_per_s: f32,
+    /// Stream the plan this far ahead of now (s, 0–0.5): a vehicle that lags its setpoints by about
+    /// this much (PX4's response and pipeline, `sitl_harness calibrate` → lag) then flies the plan on
+    /// time instead of behind it. 0 = the plan at now.
+    #[serde(default = "d_lead")]
+    pub lead_s: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -354,6 +363,12 @@ fn d_clearance_margin() -> f32 { 0.0 }
 fn d_replan_from_plan() -> f32 { 0.0 }
 fn d_smooth_iterations() -> usize { 30 }
 fn d_yaw_mode() -> YawMode { YawMode::Travel }
+fn d_lead() -> f64 {
+    0.1
+}
+fn d_drag_ff() -> f32 {
+    1.0
+}
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { 0.5 }
 fn d_target_stale() -> f64 { 1.0 }
@@ -465,6 +480,12 @@ impl CompanionConfig {
         nonneg("planning.replan_from_plan_within_m", self.planning.replan_from_plan_within_m as f64)?;
         if !(self.setpoint.yaw_lookahead_s > 0.0 && self.setpoint.yaw_lookahead_s <= 10.0) {
             return Err(field_err("setpoint.yaw_lookahead_s", "must be in (0, 10] s"));
+        }
+        if !(0.0..=0.5).contains(&self.setpoint.lead_s) {
+            return Err(field_err("setpoint.lead_s", "must be in [0, 0.5] s"));
+        }
+        if !(0.0..=5.0).contains(&self.setpoint.drag_feedforward_per_s) {
+            return Err(field_err("setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"));
         }
         nonneg("planning.smooth_max_shift_m", self.planning.smooth_max_shift_m as f64)?;
         if self.planning.smooth_iterations > 1000 {

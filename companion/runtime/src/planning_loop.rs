@@ -73,7 +73,11 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             lock(&shared.plan).take();
             continue;
         }
-        let have_valid = lock(&shared.plan).as_ref().is_some_and(|pl| pl.sample(now).is_some());
+        // A plan the streamer will not fly (it entered Follow after the plan was made and holds for a
+        // newer one) counts as no plan, so the first following plan comes min_period_s later, not a
+        // whole period.
+        let waiting = lock(&shared.report).hold_reason == Some("waiting_replan");
+        let have_valid = !waiting && lock(&shared.plan).as_ref().is_some_and(|pl| pl.sample(now).is_some());
         if !due(last_plan_at.map(|t| now - t), have_valid, p.period_s, p.min_period_s) {
             continue;
         }

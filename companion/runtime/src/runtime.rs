@@ -104,8 +104,9 @@ impl Companion {
                 let now = sh.clock.now();
                 sh.log.log_json(Topic::Status, now, &st);
                 zenoh_io::put(&ses, &status_key, st.to_string().into_bytes());
-                if let Some(sp) = lock(&sh.report).last_setpoint {
-                    zenoh_io::put(&ses, &sp_key, streamer::setpoint_json(&sp, now, &sh).to_string().into_bytes());
+                let (last, sent) = { let rep = lock(&sh.report); (rep.last_setpoint, rep.last_sent) };
+                if let (Some(sp), Some(sent)) = (last, sent) {
+                    zenoh_io::put(&ses, &sp_key, streamer::setpoint_json(&sp, &sent, now, &sh).to_string().into_bytes());
                 }
                 sleep_unless(&sh, 1.0 / hz);
             }

@@ -29,6 +29,22 @@ impl Setpoint {
     pub fn hold(position: Vec3, yaw: f32) -> Self {
         Setpoint { position, velocity: Vec3::zeros(), acceleration: Vec3::zeros(), yaw, source: Source::Hold }
     }
+
+    /// What goes on the wire: the acceleration feed-forward plus `k`·velocity in the horizontal
+    /// plane, the acceleration the vehicle's linear drag (k = drag per unit mass, 1/s) will take
+    /// away. PX4 feeds a setpoint's acceleration forward but leaves drag to its slow velocity
+    /// integrator (MPC_XY_VEL_I_ACC), so without this the vehicle flies slower than its reference
+    /// and falls behind it. `max_accel` bounds the result; holds (zero velocity) are unchanged.
+    pub fn with_drag_feedforward(self, k: f32, max_accel: f32) -> Self {
+        if !(k > 0.0) {
+            return self;
+        }
+        let mut a = self.acceleration;
+        a.x += k * self.velocity.x;
+        a.y += k * self.velocity.y;
+        let (acceleration, _) = limit(a, max_accel);
+        Setpoint { acceleration, ..self }
+    }
 }
 
 /// Limits applied to every plan-derived setpoint.
@@ -130,6 +146,19 @@ mod tests {
     fn inside_limits_untouched() {
         let s = sp(Vec3::new(1.0, 2.0, 2.5), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0));
         assert_eq!(clamp(s, &c(), Vec3::zeros(), 0.0), (s, Clamped::default()));
+    }
+
+    #[test]
+    fn drag_feedforward_adds_k_times_horizontal_velocity_within_the_limit() {
+        let s = sp(Vec3::new(1.0, 2.0, 2.5), Vec3::new(2.0, -1.0, 0.5), Vec3::new(0.5, 0.0, 0.0));
+        let o = s.with_drag_feedforward(1.0, 10.0);
+        assert_eq!((o.position, o.velocity), (s.position, s.velocity));
+        assert!((o.acceleration - Vec3::new(2.5, -1.0, 0.0)).norm() < 1e-6, "{:?}", o.acceleration);
+        assert_eq!(s.with_drag_feedforward(0.0, 10.0), s, "off");
+        assert_eq!(Setpoint::hold(s.position, 0.0).with_drag_feedforward(1.0, 10.0).acceleration, Vec3::zeros());
+        let big = sp(Vec3::zeros(), Vec3::new(8.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0)).with_drag_feedforward(1.0, 5.0);
+        assert!((big.acceleration.norm() - 5.0).abs() < 1e-5);
+        assert_eq!(s.with_drag_feedforward(f32::NAN, 10.0), s, "a non-finite gain is off");
     }
 
     #[test]

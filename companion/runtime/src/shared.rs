@@ -14,7 +14,9 @@ use std::sync::{Arc, Mutex, MutexGuard};
 #[derive(Clone, Debug, Default)]
 pub struct Report {
     pub phase: &'static str,
+    /// The latest setpoint as the plan gave it, and as it was sent (with the drag feed-forward).
     pub last_setpoint: Option<Setpoint>,
+    pub last_sent: Option<Setpoint>,
     pub hold_reason: Option<&'static str>,
     pub setpoints: u64,
     pub clamped: u64,

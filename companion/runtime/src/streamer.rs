@@ -27,11 +27,20 @@ pub struct Selector {
     was_following: bool,
     /// `Some(look-ahead s)` = face the direction of travel while following a plan.
     travel_lookahead: Option<f64>,
+    /// The plan is sampled this far ahead of now (s): see `SetpointCfg::lead_s`.
+    lead: f64,
 }
 
 impl Selector {
     pub fn new(initial_yaw: f32) -> Self {
-        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None }
+        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0 }
+    }
+
+    /// Stream the plan `lead_s` ahead of now, so that a vehicle that responds that much late flies the
+    /// plan at its own time (`SetpointCfg::lead_s`). A plan is never sampled past its end.
+    pub fn leading(mut self, lead_s: f64) -> Self {
+        self.lead = lead_s.max(0.0);
+        self
     }
 
     /// Face the plan's position `lookahead_s` ahead while following (`YawMode::Travel`).
@@ -72,7 +81,7 @@ impl Selector {
                 (Some(sp), None)
             }
             Desired::Follow => {
-                let sample = plan.and_then(|pl| pl.sample(now).map(|s| (pl.t0, s)));
+                let sample = plan.and_then(|pl| pl.sample(now).and_then(|_| pl.sample((now + self.lead).min(pl.end_time()))).map(|s| (pl.t0, s)));
                 let reason = match (stale, plan, sample) {
                     (Some(s), _, _) => Some(s.as_str()),
                     (None, None, _) => Some("no_plan"),
@@ -119,13 +128,16 @@ pub fn clamp_limits(c: &SetpointCfg, m: &Mission) -> Clamp {
     }
 }
 
-pub fn setpoint_json(sp: &Setpoint, now: f64, shared: &Shared) -> serde_json::Value {
-    let ned = shared.frames.point_enu_to_ned(&sp.position);
+/// The log record of one setpoint: the reference (scene ENU) and, under `ned`, exactly what was sent
+/// (`sent` = the reference with the drag feed-forward in its acceleration).
+pub fn setpoint_json(sp: &Setpoint, sent: &Setpoint, now: f64, shared: &Shared) -> serde_json::Value {
+    let ned = shared.frames.point_enu_to_ned(&sent.position);
     let v = |x: &Vec3| [x.x, x.y, x.z];
     serde_json::json!({
         "stamp": now, "frame": "enu", "source": sp.source,
         "position": v(&sp.position), "velocity": v(&sp.velocity), "acceleration": v(&sp.acceleration), "yaw": sp.yaw,
-        "ned": {"position": v(&ned), "velocity": v(&vec_enu_to_ned(&sp.velocity)), "yaw": crate::frames::yaw_enu_to_ned(sp.yaw)},
+        "ned": {"position": v(&ned), "velocity": v(&vec_enu_to_ned(&sent.velocity)),
+                "acceleration": v(&vec_enu_to_ned(&sent.acceleration)), "yaw": crate::frames::yaw_enu_to_ned(sent.yaw)},
     })
 }
 
@@ -142,7 +154,8 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
     let mut selector = match cfg.setpoint.yaw_mode {
         YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
         YawMode::Target => Selector::new(0.0),
-    };
+    }
+    .leading(cfg.setpoint.lead_s);
     let mut next_hb = 0.0f64;
     let mut deadline = Instant::now();
     loop {
@@ -182,10 +195,11 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                 sp
             }
         });
-        if let Some(sp) = &sp {
-            let msg = mavlink_link::setpoint(sp, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
+        let sent = sp.map(|sp| sp.with_drag_feedforward(cfg.setpoint.drag_feedforward_per_s, limits.max_accel));
+        if let (Some(sp), Some(sent)) = (&sp, &sent) {
+            let msg = mavlink_link::setpoint(sent, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
             let _ = link.send(&msg);
-            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, now, &shared));
+            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, sent, now, &shared));
         }
         {
             let mut rep = lock(&shared.report);
@@ -198,6 +212,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                 rep.setpoints += 1;
                 rep.clamped += clamped as u64;
                 rep.last_setpoint = Some(sp);
+                rep.last_sent = sent;
             }
         }
         if machine.phase() == Phase::Done {
