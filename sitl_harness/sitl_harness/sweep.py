@@ -159,13 +159,16 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--id", type=int, default=60, help="ID forest-medium episodes (0..N-1)")
     p.add_argument("--ood", type=int, default=60, help="OOD combined-wall episodes (0..N-1)")
+    p.add_argument("--first-episode", type=int, default=0,
+                   help="start both splits at this episode (K..K+N-1), e.g. to fly episodes no setting was chosen on")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
     add_autopilot_args(p)
     a = p.parse_args(argv)
     a.run_arg = autopilot_run_args(a) + a.run_arg
     root = Path(__file__).resolve().parents[2]
-    jobs = [("ID", e) for e in range(a.id)] + [("OOD", e) for e in range(a.ood)]
+    k0 = a.first_episode
+    jobs = [("ID", e) for e in range(k0, k0 + a.id)] + [("OOD", e) for e in range(k0, k0 + a.ood)]
     results: dict[str, list[dict]] = {"ID": [], "OOD": []}
     companion = str(Path(a.companion).resolve())
     for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg),
@@ -173,7 +176,7 @@ def main(argv=None) -> int:
         results[split].append(r)
     table = aggregate(results)
     a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg}, indent=2))
+    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg, "episodes": {"first": k0, "id": a.id, "ood": a.ood}}, indent=2))
     (a.out / "fcitl_table.md").write_text(markdown(table))
     chart(table, a.out / "fcitl_bars.png")
     print(markdown(table))

@@ -223,8 +223,8 @@ pub struct PlanningCfg {
     /// there is no valid plan.
     #[serde(default = "d_min_period")]
     pub min_period_s: f64,
-    /// Added to the planner's obstacle clearance (m) for the vehicle's tracking error (0.2–0.4 m,
-    /// which the benchmark's exact execution never sees). Default 0: see mission_configs/companion.toml.
+    /// Added to the planner's obstacle clearance (m): the tracking-error budget for a vehicle that
+    /// does not fly its plan exactly, as the benchmark's execution does (mission_configs/companion.toml).
     #[serde(default = "d_clearance_margin")]
     pub clearance_margin_m: f32,
     /// Replan from where the current plan says the vehicle should be (position, velocity,
@@ -359,18 +359,14 @@ fn d_link_loss() -> f64 { 1.0 }
 fn d_reconnect_init() -> u64 { 250 }
 fn d_reconnect_max() -> u64 { 500 }
 fn d_min_period() -> f64 { 0.2 }
-fn d_clearance_margin() -> f32 { 0.0 }
-fn d_replan_from_plan() -> f32 { 0.0 }
-fn d_smooth_iterations() -> usize { 30 }
+fn d_clearance_margin() -> f32 { 0.2 }
+fn d_replan_from_plan() -> f32 { 1.0 }
+fn d_smooth_iterations() -> usize { 250 }
 fn d_yaw_mode() -> YawMode { YawMode::Travel }
-fn d_lead() -> f64 {
-    0.1
-}
-fn d_drag_ff() -> f32 {
-    1.0
-}
+fn d_lead() -> f64 { 0.1 }
+fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
-fn d_smooth_max_shift() -> f32 { 0.5 }
+fn d_smooth_max_shift() -> f32 { 0.8 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
