@@ -74,7 +74,7 @@ def _calibrate(a) -> int:
     files = []
     for p in a.logs:
         p = Path(p)
-        files += sorted(p.rglob("*.mcap")) if p.is_dir() else [p]
+        files += sorted(p.rglob("*flight.mcap")) if p.is_dir() else [p]   # companion logs, not truth.mcap
     if not files:
         print("error: no flight logs (*.mcap) given", file=sys.stderr)
         return 2
@@ -174,7 +174,7 @@ def main(argv=None) -> int:
                         description="Replays the setpoint stream of each companion flight log (MCAP of a flight "
                                     "against real PX4) through the emulator and writes OUT/calibration.{json,md,png}: "
                                     "reference RMSE, p95 turn error, lag, cross-track error, speed ratio, side by side.")
-    ca.add_argument("logs", nargs="+", help="flight logs (*.mcap) or folders searched for them")
+    ca.add_argument("logs", nargs="+", help="companion flight logs (MCAP) or folders searched for *flight.mcap")
     ca.add_argument("--out", required=True)
     ca.set_defaults(fn=_calibrate)
     ap = sub.add_parser("autopilot", help="run the PX4-compatible emulator alone")

@@ -9,9 +9,9 @@
   namespaces must be enabled). Everything the run starts (PX4, Zenoh, the companion) inherits it, so
   PX4's fixed ports (offboard 14580 -> 14540, GCS 18570 -> 14550, SIH ground truth 19450 -> 19410)
   never clash between parallel runs;
-- starts `bin/px4 -d -w RUN/px4/rootfs etc` with HEADLESS=1, PX4_SIMULATOR=sihsim,
-  PX4_SIM_MODEL=sihsim_quadx, its own TMPDIR (PX4 keeps its lock file and socket there) and default
-  parameters; PX4 boots at its local origin, which the harness maps to the scene's `uav_start` (home);
+- starts `bin/px4 -d etc` in RUN/px4/rootfs with HEADLESS=1, PX4_SIMULATOR=sihsim,
+  PX4_SIM_MODEL=sihsim_quadx and default parameters, in its own mount namespace where RUN/px4/tmp is
+  /tmp (PX4 hard-codes its lock file and daemon socket there); PX4 boots at its local origin, which the harness maps to the scene's `uav_start` (home);
 - stops PX4 (SIGINT, then SIGTERM, then SIGKILL to its process group) and reaps it at the end.
 """
 
@@ -33,7 +33,8 @@ ENV_BUILD = "FAFP_PX4_BUILD"
 OFFBOARD_PORT = 14540          # PX4 instance 0 sends offboard traffic here (the companion binds it)
 GCS_URL = "udpin:127.0.0.1:14550"
 GROUND_TRUTH_URL = "udpin:127.0.0.1:19410"   # SIH's HIL_STATE_QUATERNION display link
-CLONE_NEWNET, CLONE_NEWUSER = 0x40000000, 0x10000000
+CLONE_NEWNET, CLONE_NEWUSER, CLONE_NEWNS = 0x40000000, 0x10000000, 0x00020000
+MS_BIND, MS_REC, MS_PRIVATE = 0x1000, 0x4000, 0x40000
 SIOCGIFFLAGS, SIOCSIFFLAGS, IFF_UP = 0x8913, 0x8914, 0x1
 
 
@@ -106,11 +107,27 @@ def only_loopback() -> bool:
     return up == ["lo"]
 
 
+def _private_tmp(tmp: str):
+    """preexec_fn for PX4: its own mount namespace with `tmp` bound on /tmp. PX4 hard-codes its lock
+    file and daemon socket as /tmp/px4_lock-N and /tmp/px4-sock-N, so two instance-0 PX4s (parallel
+    runs) would otherwise refuse each other. PX4 runs in its working directory (`cwd`, entered before
+    this), so a run folder under /tmp stays reachable."""
+    def enter() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.unshare(CLONE_NEWNS) != 0:
+            raise OSError(ctypes.get_errno(), "unshare(CLONE_NEWNS)")
+        if libc.mount(b"none", b"/", None, MS_REC | MS_PRIVATE, None) != 0:
+            raise OSError(ctypes.get_errno(), "mount --make-rprivate /")
+        if libc.mount(tmp.encode(), b"/tmp", None, MS_BIND, None) != 0:
+            raise OSError(ctypes.get_errno(), "mount --bind TMP /tmp")
+    return enter
+
+
 class Px4Sitl:
     """One PX4 SITL process with the SIH quadrotor, in `workdir` (fresh), logging to `log_path`."""
 
     def __init__(self, build: Path, workdir: Path, log_path: Path, params: dict | None = None):
-        self.build, self.workdir, self.log_path = Path(build), Path(workdir), Path(log_path)
+        self.build, self.workdir, self.log_path = Path(build).resolve(), Path(workdir).resolve(), Path(log_path).resolve()
         self.params = dict(params or {})
         self.proc: subprocess.Popen | None = None
         self._log = None
@@ -127,9 +144,13 @@ class Px4Sitl:
         env.update(HEADLESS="1", PX4_SIMULATOR="sihsim", PX4_SIM_MODEL="sihsim_quadx", TMPDIR=str(tmp))
         env.update({f"PX4_PARAM_{k}": str(v) for k, v in self.params.items()})
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen([str(self.build / "bin/px4"), "-d", "-w", str(rootfs), str(self.build / "etc")],
-                                     cwd=rootfs, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
-                                     stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            self.proc = subprocess.Popen([str(self.build / "bin/px4"), "-d", "-w", ".", str(self.build / "etc")],
+                                         cwd=rootfs, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
+                                         stderr=subprocess.STDOUT, start_new_session=True,
+                                         preexec_fn=_private_tmp(str(tmp)))
+        except (OSError, subprocess.SubprocessError) as e:
+            raise Px4Error(f"cannot start PX4 with a private /tmp ({e}); run as root") from None
         return self
 
     def alive(self) -> bool:
