@@ -20,12 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .metrics import _interp
+
 TURN_RATE = 0.35        # rad/s of setpoint-velocity heading change that makes a sample a "turn"
 MIN_SPEED = 0.5         # m/s
-
-
-def _interp(t_query, t, x):
-    return np.stack([np.interp(t_query, t, x[:, i]) for i in range(x.shape[1])], axis=1)
 
 
 def heading_rate(sp_vel: np.ndarray, sp_acc: np.ndarray) -> np.ndarray:
