@@ -244,12 +244,15 @@ class Runner:
         if cfg.autopilot == "px4":
             from .external import ExternalVehicle
             from .px4_sitl import GCS_URL, GROUND_TRUTH_URL, Px4Error, Px4Sitl, resolve_build
+            vehicle = None
             try:
                 self.px4 = Px4Sitl(resolve_build(cfg.px4_build), self.out / "px4", self.out / "px4.log").start()
                 self.event("px4_started", pid=self.px4.proc.pid, build=str(self.px4.build))
                 vehicle = ExternalVehicle(GCS_URL, ground_truth_url=GROUND_TRUTH_URL).start()
                 self.px4_ready_s = self.px4.wait_ready()
             except Px4Error as e:
+                if vehicle is not None:      # free its ports for the next run of an in-process sweep (faults)
+                    vehicle.stop()
                 raise RunError(str(e)) from None
             self.event("px4_ready", after_s=round(self.px4_ready_s, 2))
             return vehicle
