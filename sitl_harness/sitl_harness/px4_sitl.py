@@ -148,10 +148,15 @@ class Px4Sitl:
             self.proc = subprocess.Popen([str(self.build / "bin/px4"), "-d", "-w", ".", str(self.build / "etc")],
                                          cwd=rootfs, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
                                          stderr=subprocess.STDOUT, start_new_session=True,
-                                         preexec_fn=_private_tmp(str(tmp)))
+                                         preexec_fn=None if self._under_tmp() else _private_tmp(str(tmp)))
         except (OSError, subprocess.SubprocessError) as e:
             raise Px4Error(f"cannot start PX4 with a private /tmp ({e}); run as root") from None
         return self
+
+    def _under_tmp(self) -> bool:
+        """A run folder under /tmp would be hidden by the private /tmp (PX4 links etc/ into its working
+        directory by absolute path): such a PX4 keeps the real /tmp, so only one may run at a time."""
+        return self.workdir == Path("/tmp") or Path("/tmp") in self.workdir.parents
 
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
