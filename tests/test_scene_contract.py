@@ -2,6 +2,7 @@
 harness, and both sides agree on the geometry (the same obstacle distances, the same clear route)."""
 import json
 import subprocess
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -15,22 +16,23 @@ COMPANION = ROOT / "target" / "release" / "companion"
 
 
 def export(mission: str, episode: int, out: Path) -> Path:
-    path = out / f"{mission}_{episode}.json"
+    path = out / f"{mission.replace('/', '_')}_{episode}.json"
     subprocess.run([str(COMPANION), "scene", "--mission", str(ROOT / "mission_configs" / f"{mission}.toml"),
                     "--episode", str(episode), "--out", str(path)], check=True, capture_output=True, timeout=60)
     return path
 
 
-@pytest.mark.parametrize("mission", ["id_forest_medium", "ood_shape", "ood_combined"])
+@pytest.mark.parametrize("mission", ["id_forest_medium", "ood_shape", "ood_combined", "v1/id_forest_medium", "v1/ood_shape"])
 def test_harness_reads_rust_scenes_and_agrees_on_clearance(tmp_path, mission):
     path = export(mission, 0, tmp_path)
     scene = load_scene(path)
     raw = json.loads(path.read_text())
     track = np.asarray(raw["target"]["positions"], dtype=float)
-    # The Rust generator guarantees >= 0.75 m clearance along the route; the harness's own geometry
-    # (independent numpy SDFs) must see the same.
+    # The Rust generator guarantees the mission's target clearance along the route (v1 0.75 m,
+    # v2 0.15 m); the harness's own geometry (independent numpy SDFs) must see the same.
+    want = tomllib.loads((ROOT / "mission_configs" / f"{mission}.toml").read_text())["target"]["clearance"]
     clr = clearance(scene, track)
-    assert clr.min() >= 0.75 - 1e-3, clr.min()
+    assert clr.min() >= want - 1e-3, (clr.min(), want)
     # Surface points lie on an obstacle surface (or inside an overlapping blob lobe), never in free space.
     pts = np.asarray(raw["surface_points"][:2000], dtype=float)
     assert clearance(scene, pts).max() < 1e-3

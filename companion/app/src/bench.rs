@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
-#[derive(Args)]
+#[derive(Args, Clone)]
 pub struct BenchArgs {
     /// Benchmark suite of embedded missions: id, ood or all (ignored when --mission is given); `paper`
     /// runs every comparison, ablation and stress test of the paper and writes its tables
@@ -59,6 +59,12 @@ pub struct BenchArgs {
     /// geometry said clear) or `repair` (the model saw the violation; the repair left it).
     #[arg(long)]
     pub contacts: bool,
+    /// Check the benchmark's calibration criteria instead of comparing methods: runs direct-chase,
+    /// follow-prior and future-mpc on every ID and OOD group of the benchmark version --suite names
+    /// (v2 unless it starts with `v1`), writes calibration.md / calibration.json beside the usual
+    /// report and exits non-zero when a criterion fails (mission_configs/README.md lists them).
+    #[arg(long)]
+    pub calibrate: bool,
 }
 
 pub struct Group {
@@ -82,6 +88,9 @@ pub fn build_groups(missions: Vec<Mission>, limit: Option<usize>) -> Result<Vec<
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
+    if a.calibrate {
+        return crate::calibrate::run(&a);
+    }
     if a.suite == "paper" && a.mission.is_empty() {
         return crate::paper_suite::run(&a);
     }
@@ -119,6 +128,13 @@ pub fn prepare(a: &BenchArgs) -> Result<Vec<Group>> {
 /// Run every method of `a` on `groups` (from [`prepare`]) and write the report into `a.out`; the
 /// recorded wall time counts from `started`.
 pub fn run_groups(a: &BenchArgs, groups: &[Group], started: std::time::Instant) -> Result<()> {
+    let rows = evaluate(a, groups)?;
+    write_report(a, groups, &rows, started)
+}
+
+/// Every method of `a` on every episode of `groups`: one row per episode × method, and the
+/// diagnosed contacts when `a.contacts`.
+pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec<ContactRow>)> {
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
@@ -168,15 +184,19 @@ pub fn run_groups(a: &BenchArgs, groups: &[Group], started: std::time::Instant) 
         .collect();
     bar.finish_and_clear();
     let (rows, contacts): (Vec<EpisodeRow>, Vec<Vec<ContactRow>>) = results.into_iter().unzip();
-    let contacts: Vec<ContactRow> = contacts.into_iter().flatten().collect();
+    Ok((rows, contacts.into_iter().flatten().collect()))
+}
+
+/// summary.json, tables.md, episodes.csv, meta.json (and contacts.* when `a.contacts`) into `a.out`.
+pub fn write_report(a: &BenchArgs, groups: &[Group], (rows, contacts): &(Vec<EpisodeRow>, Vec<ContactRow>), started: std::time::Instant) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     let skips: Vec<(String, usize, usize)> = groups.iter().map(|g| (g.mission.name.clone(), g.scenes.len(), g.skipped.len())).collect();
     let skip_reasons: Vec<(String, usize, String)> = groups.iter().flat_map(|g| g.skipped.iter().map(|(c, r)| (g.mission.name.clone(), *c, r.clone()))).collect();
     let rep = report::Report::build(&rows, &a.methods, &skips, a.resamples);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    rep.write(&a.out, &rows, wall, &std::env::args().collect::<Vec<_>>().join(" "), a.future_bias, &skip_reasons)?;
+    rep.write(&a.out, rows, wall, &std::env::args().collect::<Vec<_>>().join(" "), a.future_bias, &skip_reasons)?;
     if a.contacts {
-        write_contacts(&a.out, &contacts, &a.methods)?;
+        write_contacts(&a.out, contacts, &a.methods)?;
     }
     println!("{}", rep.markdown());
     eprintln!("wrote {}/summary.json, tables.md, episodes.csv, meta.json in {wall:.1} s", a.out.display());

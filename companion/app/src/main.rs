@@ -3,6 +3,7 @@
 //! Subcommands: `scene` (export one benchmark episode as JSON), `bench` (the fixed ID/OOD benchmark),
 //! `plot` (top-view figure of one episode). The binary owns all I/O; planning lives in `fafp-core`.
 mod bench;
+mod calibrate;
 mod clock;
 mod data_cmd;
 mod log_cmd;

@@ -45,6 +45,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         resamples: a.resamples,
         noise_scale: a.noise_scale,
         contacts: a.contacts,
+        calibrate: false,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

@@ -4,7 +4,7 @@
 //! over their footprints is the broad phase. Distances are to the obstacle *surface* (0 inside).
 use crate::Vec3;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d::query::PointQuery;
+use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::{Ball, Cuboid, Cylinder};
 use serde::{Deserialize, Serialize};
 
@@ -100,6 +100,14 @@ impl PlacedShape {
             ShapeKind::Cylinder(s) => s.distance_to_point(&self.iso, p, true),
             ShapeKind::Cuboid(s) => s.distance_to_point(&self.iso, p, true),
             ShapeKind::Ball(s) => s.distance_to_point(&self.iso, p, true),
+        }
+    }
+
+    fn cast_ray(&self, ray: &Ray, max: f32) -> Option<f32> {
+        match &self.shape {
+            ShapeKind::Cylinder(s) => s.cast_ray(&self.iso, ray, max, true),
+            ShapeKind::Cuboid(s) => s.cast_ray(&self.iso, ray, max, true),
+            ShapeKind::Ball(s) => s.cast_ray(&self.iso, ray, max, true),
         }
     }
 }
@@ -219,6 +227,49 @@ impl ObstacleField {
 
     pub fn max_half_extent(&self) -> f32 {
         self.max_half
+    }
+
+    /// Indices (ascending, each once) of the shapes whose footprint box comes within `radius` of
+    /// `p` horizontally.
+    pub fn near(&self, p: &Vec3, radius: f32) -> Vec<usize> {
+        let r = radius;
+        let cx0 = ((p.x - r - self.origin[0]) / self.cell).floor();
+        let cy0 = ((p.y - r - self.origin[1]) / self.cell).floor();
+        let cx1 = ((p.x + r - self.origin[0]) / self.cell).floor();
+        let cy1 = ((p.y + r - self.origin[1]) / self.cell).floor();
+        if cx1 < 0.0 || cy1 < 0.0 || cx0 >= self.nx as f32 || cy0 >= self.ny as f32 {
+            return vec![];
+        }
+        let (cx0, cy0) = (cx0.max(0.0) as usize, cy0.max(0.0) as usize);
+        let (cx1, cy1) = ((cx1 as usize).min(self.nx - 1), (cy1 as usize).min(self.ny - 1));
+        let mut out: Vec<usize> = vec![];
+        for cy in cy0..=cy1 {
+            for cx in cx0..=cx1 {
+                for &i in &self.cells[cy * self.nx + cx] {
+                    let f = &self.footprints[i as usize];
+                    let (gx, gy) = ((f[0] - p.x).max(p.x - f[2]).max(0.0), (f[1] - p.y).max(p.y - f[3]).max(0.0));
+                    if gx * gx + gy * gy <= r * r {
+                        out.push(i as usize);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// Horizontal bounding circle (centre x, centre y, radius) of shape `i`'s footprint.
+    pub fn footprint_circle(&self, i: usize) -> (f32, f32, f32) {
+        let f = &self.footprints[i];
+        let (hx, hy) = (0.5 * (f[2] - f[0]), 0.5 * (f[3] - f[1]));
+        (0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), hx.hypot(hy))
+    }
+
+    /// Distance along the unit vector `dir` from `o` to the first surface of shape `i`, if closer
+    /// than `max` (0 when `o` is inside it).
+    pub fn cast_ray_on(&self, i: usize, o: &Vec3, dir: &Vec3, max: f32) -> Option<f32> {
+        self.shapes[i].cast_ray(&Ray::new(Point3::from(*o), *dir), max)
     }
 }
 

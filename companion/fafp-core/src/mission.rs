@@ -30,6 +30,66 @@ pub struct Mission {
     pub uav: Uav,
     #[serde(default)]
     pub rollout: Rollout,
+    /// How the planner perceives obstacles (default: the v1 all-round exact surface cloud).
+    #[serde(default)]
+    pub sensing: Sensing,
+}
+
+/// Obstacle perception model of the benchmark rollout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SensingModel {
+    /// Every obstacle surface sample within `rollout.r_obs`, in all directions, nothing occluded (v1).
+    AllRound,
+    /// A forward lidar: beams on an azimuth × elevation grid around the heading, first hit on the
+    /// true geometry (occlusion), range `rollout.r_obs`; scans of the last `memory_s` are kept.
+    Lidar,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensing {
+    #[serde(default = "d_sensing_model")]
+    pub model: SensingModel,
+    /// Horizontal field of view (deg), centred on the heading (the ego x axis, toward the target).
+    #[serde(default = "d_hfov")]
+    pub hfov_deg: f32,
+    /// Elevation range (deg) of the beams.
+    #[serde(default = "d_vfov")]
+    pub vfov_deg: [f32; 2],
+    #[serde(default = "d_h_beams")]
+    pub h_beams: usize,
+    #[serde(default = "d_v_beams")]
+    pub v_beams: usize,
+    /// Scans older than this (s) are forgotten; one scan is taken per replan.
+    #[serde(default = "d_memory")]
+    pub memory_s: f32,
+}
+
+impl Default for Sensing {
+    fn default() -> Self {
+        Sensing { model: d_sensing_model(), hfov_deg: d_hfov(), vfov_deg: d_vfov(), h_beams: d_h_beams(), v_beams: d_v_beams(), memory_s: d_memory() }
+    }
+}
+
+/// Target agility (v2): stop-and-go, sprints and doubling back. Absent = the v1 smooth target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Agility {
+    /// Expected stops per 100 m of route; each stop lasts U(`stop_s`) seconds at zero speed.
+    pub stops_per_100m: f32,
+    pub stop_s: [f32; 2],
+    /// Expected sprints per 100 m; a sprint multiplies the nominal speed by U(`sprint_factor`) over
+    /// U(`sprint_length_m`) metres of route, capped at `max_speed`.
+    pub sprints_per_100m: f32,
+    pub sprint_factor: [f32; 2],
+    pub sprint_length_m: [f32; 2],
+    /// Absolute target speed cap (m/s).
+    pub max_speed: f32,
+    /// Probability that a route waypoint lies behind the previous one (the target doubles back),
+    /// by U(`double_back_m`) metres along x.
+    pub double_back: f32,
+    pub double_back_m: [f32; 2],
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -55,6 +115,9 @@ impl Split {
 pub struct Arena {
     /// Width across the route (m).
     pub width: f32,
+    /// Arena length = `length_factor` · nominal speed · (track duration + 2 s lead).
+    #[serde(default = "d_length_factor")]
+    pub length_factor: f32,
     /// Extra forest beyond the route ends (m).
     #[serde(default = "d_margin")]
     pub margin: f32,
@@ -147,6 +210,27 @@ pub struct Target {
     /// Lateral-acceleration limit used to slow down in turns (m/s²).
     #[serde(default = "d_lat_acc")]
     pub max_lateral_accel: f32,
+    /// Along-path acceleration limit of the speed profile (m/s²).
+    #[serde(default = "d_long_acc")]
+    pub max_longitudinal_accel: f32,
+    /// Route search: step costs rise while clearance is below `clearance + route_comfort` (m); a
+    /// small value lets the route take narrow gaps instead of open corridors.
+    #[serde(default = "d_comfort")]
+    pub route_comfort: f32,
+    /// Amplitude of the slow sinusoidal speed variation (fraction of the nominal speed).
+    #[serde(default = "d_speed_wave")]
+    pub speed_wave: f32,
+    /// Groups naming the same stream draw the target's speed, route waypoints, speed events and the
+    /// UAV start from one random stream per candidate (common random numbers): their episodes differ
+    /// only in the obstacles. Absent = one stream per group (v1).
+    #[serde(default)]
+    pub motion_stream: Option<String>,
+    /// Push a smoothed route that cut into an obstacle back out to the clearance, instead of
+    /// skipping the candidate.
+    #[serde(default)]
+    pub repair_route: bool,
+    #[serde(default)]
+    pub agility: Option<Agility>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -155,9 +239,15 @@ pub struct Uav {
     /// Hard-collision radius of the UAV (m).
     #[serde(default = "d_uav_radius")]
     pub radius: f32,
-    /// Start distance behind the target along its path (m).
+    /// Start distance behind the target along its path (m); used when `start_distance` is absent.
     #[serde(default = "d_start_behind")]
     pub start_behind: f32,
+    /// Start at U(`start_distance`) metres (straight line) from the target's t = 0 position, at a
+    /// bearing of U(`start_bearing_deg`) (either side, 0 = straight behind the target's heading).
+    #[serde(default)]
+    pub start_distance: Option<[f32; 2]>,
+    #[serde(default)]
+    pub start_bearing_deg: [f32; 2],
     /// Speed and acceleration limits the planners respect (m/s, m/s²).
     pub max_speed: f32,
     #[serde(default = "d_max_accel")]
@@ -224,6 +314,16 @@ fn d_episodes() -> usize { 50 }
 fn d_episode_seed() -> u64 { 123 }
 fn d_max_candidates() -> usize { 200 }
 fn d_margin() -> f32 { 15.0 }
+fn d_length_factor() -> f32 { 1.1 }
+fn d_long_acc() -> f32 { 1.0 }
+fn d_comfort() -> f32 { 1.2 }
+fn d_speed_wave() -> f32 { 0.1 }
+fn d_sensing_model() -> SensingModel { SensingModel::AllRound }
+fn d_hfov() -> f32 { 90.0 }
+fn d_vfov() -> [f32; 2] { [-15.0, 15.0] }
+fn d_h_beams() -> usize { 64 }
+fn d_v_beams() -> usize { 8 }
+fn d_memory() -> f32 { 2.4 }
 fn d_grid() -> f32 { 0.25 }
 fn d_min_gap() -> f32 { 0.6 }
 fn d_cyl_radius() -> [f32; 2] { [0.2, 0.5] }
@@ -309,6 +409,9 @@ impl Mission {
         positive("arena.width", self.arena.width)?;
         non_negative("arena.margin", self.arena.margin)?;
         positive("arena.grid", self.arena.grid)?;
+        if !(self.arena.length_factor.is_finite() && self.arena.length_factor >= 1.0) {
+            return Err(field_err("arena.length_factor", format!("must be >= 1.0, got {}", self.arena.length_factor)));
+        }
         if self.arena.grid > 1.0 {
             return Err(field_err("arena.grid", "must be <= 1.0 m"));
         }
@@ -346,9 +449,37 @@ impl Mission {
             return Err(field_err("target.lateral_spread", "must be <= 1.0 (fraction of the half-width)"));
         }
         positive("target.max_lateral_accel", t.max_lateral_accel)?;
+        positive("target.max_longitudinal_accel", t.max_longitudinal_accel)?;
+        positive("target.route_comfort", t.route_comfort)?;
+        non_negative("target.speed_wave", t.speed_wave)?;
+        if t.speed_wave >= 0.5 {
+            return Err(field_err("target.speed_wave", "must be < 0.5"));
+        }
+        if let Some(a) = &t.agility {
+            non_negative("target.agility.stops_per_100m", a.stops_per_100m)?;
+            range("target.agility.stop_s", a.stop_s)?;
+            non_negative("target.agility.sprints_per_100m", a.sprints_per_100m)?;
+            range("target.agility.sprint_factor", a.sprint_factor)?;
+            range("target.agility.sprint_length_m", a.sprint_length_m)?;
+            positive("target.agility.max_speed", a.max_speed)?;
+            if a.max_speed < t.speed[1] {
+                return Err(field_err("target.agility.max_speed", "must be >= the upper nominal speed (target.speed)"));
+            }
+            if !(a.double_back.is_finite() && (0.0..=0.5).contains(&a.double_back)) {
+                return Err(field_err("target.agility.double_back", format!("must be a probability in [0, 0.5], got {}", a.double_back)));
+            }
+            range("target.agility.double_back_m", a.double_back_m)?;
+        }
         let u = &self.uav;
         positive("uav.radius", u.radius)?;
         non_negative("uav.start_behind", u.start_behind)?;
+        if let Some(d) = u.start_distance {
+            range("uav.start_distance", d)?;
+        }
+        let b = u.start_bearing_deg;
+        if !(b.iter().all(|x| x.is_finite() && (0.0..=180.0).contains(x)) && b[0] <= b[1]) {
+            return Err(field_err("uav.start_bearing_deg", format!("must be [lo, hi] with 0 <= lo <= hi <= 180, got {b:?}")));
+        }
         positive("uav.max_speed", u.max_speed)?;
         positive("uav.max_accel", u.max_accel)?;
         if !(u.altitude_band[0].is_finite() && u.altitude_band[1].is_finite() && u.altitude_band[0] < u.altitude_band[1]) {
@@ -371,6 +502,21 @@ impl Mission {
         positive("rollout.track_tolerance", r.track_tolerance)?;
         positive("rollout.check_step", r.check_step)?;
         count("rollout.futures", r.futures)?;
+        let sn = &self.sensing;
+        if !(sn.hfov_deg.is_finite() && sn.hfov_deg > 0.0 && sn.hfov_deg <= 360.0) {
+            return Err(field_err("sensing.hfov_deg", format!("must be in (0, 360], got {}", sn.hfov_deg)));
+        }
+        let v = sn.vfov_deg;
+        if !(v.iter().all(|x| x.is_finite() && (-90.0..=90.0).contains(x)) && v[0] < v[1]) {
+            return Err(field_err("sensing.vfov_deg", format!("must be [lo, hi] with -90 <= lo < hi <= 90, got {v:?}")));
+        }
+        if sn.h_beams < 2 || sn.h_beams > 4096 {
+            return Err(field_err("sensing.h_beams", format!("must be in [2, 4096], got {}", sn.h_beams)));
+        }
+        if sn.v_beams < 2 || sn.v_beams > 1024 {
+            return Err(field_err("sensing.v_beams", format!("must be in [2, 1024], got {}", sn.v_beams)));
+        }
+        non_negative("sensing.memory_s", sn.memory_s)?;
         Ok(())
     }
 }
@@ -411,6 +557,58 @@ max_speed = 4.0
         let text = MIN.replace("[uav]", "[uav]\nmax_sped = 3.0");
         let err = Mission::from_toml(&text).unwrap_err().to_string();
         assert!(err.contains("max_sped"), "{err}");
+    }
+
+    /// The v2 keys on top of [`MIN`].
+    pub const V2: &str = r#"
+[target.agility]
+stops_per_100m = 1.0
+stop_s = [1.0, 3.0]
+sprints_per_100m = 3.0
+sprint_factor = [1.7, 2.3]
+sprint_length_m = [15.0, 40.0]
+max_speed = 7.0
+double_back = 0.15
+double_back_m = [6.0, 14.0]
+[sensing]
+model = "lidar"
+"#;
+
+    pub fn v2_text() -> String {
+        let uav = "[uav]\nmax_speed = 4.0\nstart_distance = [3.0, 10.0]\nstart_bearing_deg = [0.0, 90.0]\n";
+        let base = MIN.replace("[uav]\nmax_speed = 4.0\n", uav).replace("width = 30.0\n", "width = 30.0\nlength_factor = 1.5\n").replace("[target]\n", "[target]\nclearance = 0.15\nrepair_route = true\nmotion_stream = \"unit\"\n");
+        format!("{base}{V2}")
+    }
+
+    #[test]
+    fn v2_keys_parse_and_v1_defaults_stay() {
+        let m = Mission::from_toml(&v2_text()).unwrap();
+        assert_eq!(m.sensing.model, SensingModel::Lidar);
+        assert_eq!((m.sensing.hfov_deg, m.sensing.h_beams, m.sensing.v_beams), (90.0, 64, 8));
+        assert_eq!(m.uav.start_distance, Some([3.0, 10.0]));
+        assert_eq!(m.target.agility.as_ref().map(|a| a.max_speed), Some(7.0));
+        let v1 = Mission::from_toml(MIN).unwrap();
+        assert_eq!(v1.sensing.model, SensingModel::AllRound);
+        assert!(v1.target.agility.is_none() && v1.uav.start_distance.is_none() && v1.target.motion_stream.is_none() && !v1.target.repair_route);
+        assert_eq!((v1.target.route_comfort, v1.target.max_longitudinal_accel, v1.arena.length_factor), (1.2, 1.0, 1.1));
+    }
+
+    #[test]
+    fn bad_v2_values_name_the_field() {
+        for (from, to, field) in [
+            ("double_back = 0.15", "double_back = 0.9", "target.agility.double_back"),
+            ("max_speed = 7.0", "max_speed = 2.0", "target.agility.max_speed"),
+            ("model = \"lidar\"", "model = \"lidar\"\nhfov_deg = 0.0", "sensing.hfov_deg"),
+            ("model = \"lidar\"", "model = \"lidar\"\nv_beams = 1", "sensing.v_beams"),
+            ("start_bearing_deg = [0.0, 90.0]", "start_bearing_deg = [0.0, 200.0]", "uav.start_bearing_deg"),
+        ] {
+            let text = v2_text().replace(from, to);
+            assert_ne!(text, v2_text(), "{from}");
+            let err = Mission::from_toml(&text).unwrap_err().to_string();
+            assert!(err.contains(field), "{field}: {err}");
+        }
+        let err = Mission::from_toml(&v2_text().replace("\"lidar\"", "\"radar\"")).unwrap_err().to_string();
+        assert!(err.contains("radar"), "{err}");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use crate::ego::EgoFrame;
 use crate::error::{CoreError, Result};
 use crate::geometry::ObstacleField;
 use crate::mission::Mission;
-use crate::perception::{local_obstacles, PointIndex};
+use crate::perception::{local_obstacles, PointIndex, Sensor};
 use crate::scene::Scene;
 use crate::Vec3;
 
@@ -251,7 +251,12 @@ pub fn target_history_world(track: &crate::scene::TargetTrack, t: f32, history: 
     (i_now, (0..history).map(|k| track.pos((i_now + k + 1).saturating_sub(history))).collect())
 }
 
-/// Run one episode of the protocol.
+/// The heading a replan faces: toward the newest target sample (the ego frame's x axis), `yaw`
+/// when the target is overhead. The benchmark's lidar looks this way.
+pub fn heading(uav: &Vec3, target_history_world: &[Vec3], yaw: f32) -> f32 {
+    EgoFrame::facing(*uav, target_history_world.last().copied().unwrap_or(*uav), yaw).yaw
+}
+
 /// Execute the first `k_exec` waypoints of `world` exactly (the benchmark's protocol): the UAV's
 /// velocity and acceleration are finite differences. `on_step(k, from, to)` sees each segment.
 pub fn execute_prefix(uav: &mut UavState, world: &[Vec3], k_exec: usize, dt: f32, mut on_step: impl FnMut(usize, &Vec3, &Vec3)) {
@@ -276,6 +281,7 @@ pub fn continue_plan(last: &[Vec3], uav: &UavState, k_exec: usize, horizon: usiz
     f
 }
 
+/// Run one episode of the protocol.
 pub fn run_episode(
     ctx: &EpisodeContext,
     mission: &Mission,
@@ -292,10 +298,12 @@ pub fn run_episode(
     let mut res = EpisodeResult { start: uav.position, ..Default::default() };
     planner.reset();
     let mut fallback: Vec<Vec3> = vec![];
+    let mut sensor = Sensor::new(mission);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (_, history_world) = target_history_world(track, t, r.history);
-        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let obs = observe(mission, &uav, yaw, &history_world, cloud);
         let frame = obs.frame;
         yaw = frame.yaw;
         let started = clock.now_secs();

@@ -120,21 +120,31 @@ fn target_samples(m: &Mission) -> usize {
     (r.history - 1) + r.max_replans * r.k_exec + r.horizon + 1
 }
 
+/// The shared motion stream when the mission names one, else the group's own stream.
+fn pick<'a>(motion: &'a mut Option<Rng>, rng: &'a mut Rng) -> &'a mut Rng {
+    match motion {
+        Some(t) => t,
+        None => rng,
+    }
+}
+
 /// Generate candidate `c` of a mission (Err = skipped candidate).
 pub fn generate_candidate(m: &Mission, c: usize) -> Result<Scene> {
     let mut rng = Rng::derive(m.episode_seed, &[hash_str(&m.name), c as u64]);
+    // The target's and the start's draws: the group's own stream, or one shared by name.
+    let mut motion = m.target.motion_stream.as_ref().map(|s| Rng::derive(m.episode_seed, &[hash_str(s), c as u64, 1]));
     let r = &m.rollout;
-    let speed = rng.uniform_f32(m.target.speed[0], m.target.speed[1]);
+    let speed = pick(&mut motion, &mut rng).uniform_f32(m.target.speed[0], m.target.speed[1]);
     // Path origin is 2 s before the first history sample so the UAV start fits behind the target.
     let lead_time = 2.0f32;
     let t_hist = (r.history - 1) as f32 * r.dt;
     let samples_from_origin = target_samples(m) + (lead_time / r.dt).round() as usize;
-    let needed_len = speed * 1.1 * samples_from_origin as f32 * r.dt;
+    let needed_len = speed * m.arena.length_factor * samples_from_origin as f32 * r.dt;
     let half_w = 0.5 * m.arena.width;
     let end_x = needed_len;
     let lo = [-m.arena.margin, -half_w];
     let hi = [end_x + m.arena.margin, half_w];
-    let start = [0.0f32, rng.uniform_f32(-0.3, 0.3) * half_w];
+    let start = [0.0f32, pick(&mut motion, &mut rng).uniform_f32(-0.3, 0.3) * half_w];
 
     let layout = m.obstacles.layouts[rng.below(m.obstacles.layouts.len())];
     let obstacles = place_obstacles(m, layout, lo, hi, &mut rng);
@@ -150,25 +160,36 @@ pub fn generate_candidate(m: &Mission, c: usize) -> Result<Scene> {
         altitude: m.target.altitude,
         speed,
         max_lateral_accel: m.target.max_lateral_accel,
+        max_longitudinal_accel: m.target.max_longitudinal_accel,
+        comfort: m.target.route_comfort,
+        speed_wave: m.target.speed_wave,
+        agility: m.target.agility.clone(),
+        repair: m.target.repair_route,
+        min_x: lo[0] + 2.0,
         dt: r.dt,
         samples: samples_from_origin,
     };
-    let route = target_path::generate(&field, &grid, &spec, &mut rng)?;
+    let route = target_path::generate(&field, &grid, &spec, pick(&mut motion, &mut rng))?;
     // Drop the lead-in: sample 0 of the exported track is the first history sample (t = -t_hist).
     let skip = (lead_time / r.dt).round() as usize;
     let positions: Vec<[f32; 3]> = route.positions[skip..].iter().map(|p| [p.x, p.y, p.z]).collect();
     let velocities: Vec<[f32; 3]> = route.velocities[skip..].iter().map(|p| [p.x, p.y, p.z]).collect();
     let track = TargetTrack { t0: -t_hist, dt: r.dt, positions, velocities };
 
-    // UAV start: `start_behind` metres of arc length behind the target's t = 0 position.
     let i0 = track.index_at(0.0) + skip;
-    let mut back = 0.0f32;
-    let mut j = i0;
-    while j > 0 && back < m.uav.start_behind {
-        back += (route.positions[j] - route.positions[j - 1]).norm();
-        j -= 1;
-    }
-    let p_start = route.positions[j];
+    let p_start = match m.uav.start_distance {
+        None => {
+            // `start_behind` metres of arc length behind the target's t = 0 position.
+            let mut back = 0.0f32;
+            let mut j = i0;
+            while j > 0 && back < m.uav.start_behind {
+                back += (route.positions[j] - route.positions[j - 1]).norm();
+                j -= 1;
+            }
+            route.positions[j]
+        }
+        Some(dist) => spread_start(m, &field, &route.positions, i0, dist, lo, hi, pick(&mut motion, &mut rng))?,
+    };
     let to_target = route.positions[i0] - p_start;
     let uav_start = UavStart { position: [p_start.x, p_start.y, m.target.altitude], velocity: [0.0; 3], yaw: to_target.y.atan2(to_target.x) };
     if field.collides(&p_start, m.uav.radius) {
@@ -192,6 +213,38 @@ pub fn generate_candidate(m: &Mission, c: usize) -> Result<Scene> {
         rollout: RolloutInfo { replans: r.max_replans, k_exec: r.k_exec, horizon: r.horizon, history: r.history },
         surface_points,
     })
+}
+
+/// Free start clearance required of a spread start (m, beyond the UAV radius).
+const START_CLEARANCE: f32 = 0.3;
+/// Draws of distance and bearing before the candidate is skipped.
+const START_TRIES: usize = 16;
+
+/// A start at U(`dist`) metres from the target's t = 0 position `route[i0]`, at a bearing of
+/// U(`uav.start_bearing_deg`) to either side of straight behind the target's heading, inside the
+/// arena with `START_CLEARANCE` around the UAV.
+#[allow(clippy::too_many_arguments)]
+fn spread_start(m: &Mission, field: &ObstacleField, route: &[Vec3], i0: usize, dist: [f32; 2], lo: [f32; 2], hi: [f32; 2], rng: &mut Rng) -> Result<Vec3> {
+    let target = route[i0];
+    // Heading: the last non-zero step before t = 0 (the target may be stopped).
+    let mut j = i0;
+    while j > 0 && (route[j] - route[j - 1]).xy().norm() < 1e-3 {
+        j -= 1;
+    }
+    let step = if j > 0 { route[j] - route[j - 1] } else { Vec3::new(1.0, 0.0, 0.0) };
+    let h = step.y.atan2(step.x);
+    let b = m.uav.start_bearing_deg;
+    for _ in 0..START_TRIES {
+        let d = rng.uniform_f32(dist[0], dist[1]);
+        let side = if rng.f64() < 0.5 { -1.0 } else { 1.0 };
+        let a = h + std::f32::consts::PI + side * rng.uniform_f32(b[0], b[1]).to_radians();
+        let p = Vec3::new(target.x + d * a.cos(), target.y + d * a.sin(), m.target.altitude);
+        let inside = p.x > lo[0] + 1.0 && p.x < hi[0] - 1.0 && p.y > lo[1] + 1.0 && p.y < hi[1] - 1.0;
+        if inside && !field.collides(&p, m.uav.radius + START_CLEARANCE) {
+            return Ok(p);
+        }
+    }
+    Err(CoreError::TargetPath(format!("no free UAV start in {START_TRIES} draws")))
 }
 
 /// Walk candidates until `episode + 1` effective scenes exist; return episode `episode`.
@@ -486,6 +539,49 @@ mod tests {
         assert!(!field.collides(&Vec3::from(s.uav_start.position), m.uav.radius));
         let d = (Vec3::from(s.uav_start.position) - s.target.pos(s.target.index_at(0.0))).norm();
         assert!(d > 1.0 && d <= m.uav.start_behind + 0.5, "start distance {d}");
+    }
+
+    fn v2(name: &str, density: f32) -> Mission {
+        let text = crate::mission::tests::v2_text().replace("name = \"t\"", &format!("name = \"{name}\"\nepisodes = 3")).replace("density = 0.05", &format!("density = {density}"));
+        Mission::from_toml(&text).unwrap()
+    }
+
+    #[test]
+    fn v2_scenes_spread_the_start_and_move_the_target_agilely() {
+        let m = v2("unit_v2", 0.1);
+        let g = generate_group(&m).unwrap();
+        assert!(g.skipped.is_empty(), "{:?}", g.skipped);
+        let mut stopped = 0;
+        let mut fast = 0;
+        for s in &g.scenes {
+            let field = ObstacleField::new(&s.obstacles);
+            for p in &s.target.positions {
+                assert!(field.distance(&Vec3::from(*p), 5.0) >= m.target.clearance - 1e-3);
+            }
+            let start = Vec3::from(s.uav_start.position);
+            let d = (start - s.target.pos(s.target.index_at(0.0))).norm();
+            assert!((3.0 - 1e-3..=10.0 + 1e-3).contains(&d), "start distance {d}");
+            assert!(!field.collides(&start, m.uav.radius + START_CLEARANCE - 1e-3));
+            for w in s.target.positions.windows(2) {
+                let v = (Vec3::from(w[1]) - Vec3::from(w[0])).norm() / s.dt;
+                assert!(v <= 7.0 + 0.05, "target speed {v} above agility.max_speed");
+                stopped += (v < 0.05) as usize;
+                fast += (v > 4.0) as usize;
+            }
+        }
+        assert!(stopped > 0 && fast > 0, "no stop ({stopped}) or no sprint above the UAV's 4 m/s ({fast})");
+    }
+
+    #[test]
+    fn a_shared_motion_stream_pairs_the_groups() {
+        // Without obstacles the route depends on the motion draws only: groups that share a stream
+        // get the same target and start, groups with their own streams do not.
+        let (a, b) = (v2("pair_a", 0.0), v2("pair_b", 0.0));
+        let (sa, sb) = (generate_episode(&a, 1).unwrap(), generate_episode(&b, 1).unwrap());
+        assert_eq!((&sa.target, &sa.uav_start), (&sb.target, &sb.uav_start));
+        let mut own = b.clone();
+        own.target.motion_stream = None;
+        assert_ne!(generate_episode(&own, 1).unwrap().target, sa.target);
     }
 
     #[test]

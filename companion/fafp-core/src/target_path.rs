@@ -3,6 +3,7 @@
 //! clearance is a *skip* of that generator candidate (the paper skips one such case).
 use crate::error::{CoreError, Result};
 use crate::geometry::ObstacleField;
+use crate::mission::Agility;
 use crate::rng::Rng;
 use crate::Vec3;
 use std::cmp::Ordering;
@@ -185,6 +186,52 @@ fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
     }
 }
 
+/// Laplacian smoothing that never moves a point closer than `floor` to an obstacle (a move that
+/// would is not taken); endpoints fixed. The route search's cells all clear `floor`, so the
+/// smoothed route does too at its samples.
+fn smooth_within(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, floor: f32) {
+    let n = pts.len();
+    if n < 3 {
+        return;
+    }
+    for _ in 0..120 {
+        for i in 1..n - 1 {
+            let lap = [pts[i - 1][0] + pts[i + 1][0] - 2.0 * pts[i][0], pts[i - 1][1] + pts[i + 1][1] - 2.0 * pts[i][1]];
+            let q = [pts[i][0] + 0.3 * lap[0], pts[i][1] + 0.3 * lap[1]];
+            if clearance_at(field, q, z) >= floor.min(clearance_at(field, pts[i], z)) {
+                pts[i] = q;
+            }
+        }
+    }
+}
+
+/// Move every point closer than `want` to an obstacle out along the clearance gradient (up to 40
+/// passes of ≤ 5 cm): smoothing cuts corners of boxes and walls that the route search kept clear of.
+fn push_clear(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
+    for _ in 0..40 {
+        let mut moved = false;
+        for p in pts.iter_mut() {
+            let c = clearance_at(field, *p, z);
+            if c >= want {
+                continue;
+            }
+            let e = 0.05;
+            let gx = clearance_at(field, [p[0] + e, p[1]], z) - clearance_at(field, [p[0] - e, p[1]], z);
+            let gy = clearance_at(field, [p[0], p[1] + e], z) - clearance_at(field, [p[0], p[1] - e], z);
+            let gn = (gx * gx + gy * gy).sqrt();
+            if gn > 1e-6 {
+                let step = (want - c).min(0.05);
+                p[0] += step * gx / gn;
+                p[1] += step * gy / gn;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
 /// The cell with the largest clearance within `radius` of `p` (p itself when outside the grid).
 fn open_cell_near(grid: &ClearanceGrid, p: [f32; 2], radius: f32) -> [f32; 2] {
     let Some((ix, iy)) = grid.cell_of(p[0], p[1]) else { return p };
@@ -204,6 +251,37 @@ fn open_cell_near(grid: &ClearanceGrid, p: [f32; 2], radius: f32) -> [f32; 2] {
     best.1
 }
 
+/// The agile target's speed events along its route (arc length s in metres).
+struct Events {
+    /// (s, dwell seconds).
+    stops: Vec<(f32, f32)>,
+    /// (s start, s end, factor).
+    sprints: Vec<(f32, f32, f32)>,
+}
+
+impl Events {
+    /// Event counts are the expected number over `length` rounded stochastically; positions are
+    /// uniform along the route.
+    fn draw(a: &Agility, length: f32, rng: &mut Rng) -> Events {
+        let count = |rate: f32, rng: &mut Rng| (rate * length / 100.0 + rng.uniform_f32(0.0, 1.0)).floor() as usize;
+        let n_stops = count(a.stops_per_100m, rng);
+        let mut stops: Vec<(f32, f32)> = (0..n_stops).map(|_| (rng.uniform_f32(0.0, length), rng.uniform_f32(a.stop_s[0], a.stop_s[1]))).collect();
+        stops.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let n_sprints = count(a.sprints_per_100m, rng);
+        let sprints = (0..n_sprints)
+            .map(|_| {
+                let s0 = rng.uniform_f32(0.0, length);
+                (s0, s0 + rng.uniform_f32(a.sprint_length_m[0], a.sprint_length_m[1]), rng.uniform_f32(a.sprint_factor[0], a.sprint_factor[1]))
+            })
+            .collect();
+        Events { stops, sprints }
+    }
+
+    fn sprint_factor(&self, s: f32) -> f32 {
+        self.sprints.iter().filter(|(a, b, _)| s >= *a && s <= *b).map(|x| x.2).fold(1.0, f32::max)
+    }
+}
+
 /// A time-parameterised target route.
 pub struct TimedRoute {
     /// Positions sampled every `dt` starting at time `t_start` (relative to the path origin).
@@ -221,6 +299,14 @@ pub struct RouteSpec {
     pub altitude: f32,
     pub speed: f32,
     pub max_lateral_accel: f32,
+    pub max_longitudinal_accel: f32,
+    pub comfort: f32,
+    pub speed_wave: f32,
+    pub agility: Option<Agility>,
+    /// Push the smoothed route back out to the clearance where smoothing cut in (else: skip).
+    pub repair: bool,
+    /// Lowest x a doubling-back waypoint may take.
+    pub min_x: f32,
     pub dt: f32,
     /// Samples needed from the path origin.
     pub samples: usize,
@@ -232,12 +318,27 @@ pub struct RouteSpec {
 pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, rng: &mut Rng) -> Result<TimedRoute> {
     let mut wps = vec![spec.start];
     let mut x = spec.start[0];
+    let mut went_back = false;
     while x < spec.end_x {
-        x = (x + spec.leg_length * rng.uniform_f32(0.8, 1.2)).min(spec.end_x);
+        // An agile target sometimes doubles back (never twice in a row, so the route always ends).
+        let back = match &spec.agility {
+            Some(a) => {
+                let b = !went_back && wps.len() > 1 && rng.f64() < a.double_back as f64;
+                if b {
+                    x = (x - rng.uniform_f32(a.double_back_m[0], a.double_back_m[1])).max(spec.min_x);
+                }
+                b
+            }
+            None => false,
+        };
+        went_back = back;
+        if !back {
+            x = (x + spec.leg_length * rng.uniform_f32(0.8, 1.2)).min(spec.end_x);
+        }
         let y = rng.uniform_f32(-1.0, 1.0) * spec.lateral_spread * spec.half_width;
         wps.push([x, y]);
     }
-    let comfort = spec.clearance + 1.2;
+    let comfort = spec.clearance + spec.comfort;
     let mut path: Vec<[f32; 2]> = vec![];
     // Blocked waypoints (and the start) move to the most open cell within 2 m.
     for w in wps.iter_mut() {
@@ -251,8 +352,15 @@ pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, r
         path.extend(leg.into_iter().skip(if path.is_empty() { 0 } else { 1 }));
     }
     let mut pts = resample(&path, 0.5);
-    smooth(field, &mut pts, spec.altitude, spec.clearance + 0.3);
-    let fine = resample(&pts, 0.1);
+    if spec.repair {
+        smooth_within(field, &mut pts, spec.altitude, spec.clearance + 0.1);
+    } else {
+        smooth(field, &mut pts, spec.altitude, spec.clearance + 0.3);
+    }
+    let mut fine = resample(&pts, 0.1);
+    if spec.repair {
+        push_clear(field, &mut fine, spec.altitude, spec.clearance + 0.05);
+    }
     if let Some(p) = fine.iter().find(|p| clearance_at(field, **p, spec.altitude) < spec.clearance) {
         return Err(CoreError::TargetPath(format!("smoothed route too close to an obstacle near ({:.1},{:.1})", p[0], p[1])));
     }
@@ -261,10 +369,15 @@ pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, r
     let ds = 0.1f32;
     let phase = rng.uniform_f32(0.0, std::f32::consts::TAU);
     let period = rng.uniform_f32(20.0, 40.0);
+    let length = (n - 1) as f32 * ds;
+    let events = spec.agility.as_ref().map(|a| Events::draw(a, length, rng));
     let mut v: Vec<f32> = (0..n)
         .map(|i| {
             let s = i as f32 * ds;
-            let nominal = spec.speed * (1.0 + 0.1 * (std::f32::consts::TAU * s / period + phase).sin());
+            let mut nominal = spec.speed * (1.0 + spec.speed_wave * (std::f32::consts::TAU * s / period + phase).sin());
+            if let (Some(e), Some(a)) = (&events, &spec.agility) {
+                nominal = (nominal * e.sprint_factor(s)).min(a.max_speed);
+            }
             let (a, b) = (fine[i.saturating_sub(5)], fine[(i + 5).min(n - 1)]);
             let c = fine[i];
             let h1 = (c[1] - a[1]).atan2(c[0] - a[0]);
@@ -281,7 +394,15 @@ pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, r
             }
         })
         .collect();
-    let a_long = 1.0f32;
+    if let Some(e) = &events {
+        // Decelerate into each stop and accelerate out of it at the along-path limit.
+        for (s_stop, _) in &e.stops {
+            for (i, vi) in v.iter_mut().enumerate() {
+                *vi = vi.min((2.0 * spec.max_longitudinal_accel * (i as f32 * ds - s_stop).abs()).sqrt());
+            }
+        }
+    }
+    let a_long = spec.max_longitudinal_accel;
     for i in 1..n {
         v[i] = v[i].min((v[i - 1] * v[i - 1] + 2.0 * a_long * ds).sqrt());
     }
@@ -291,7 +412,15 @@ pub fn generate(field: &ObstacleField, grid: &ClearanceGrid, spec: &RouteSpec, r
     // Arc-length → time, then sample at dt.
     let mut t = vec![0.0f32; n];
     for i in 1..n {
-        t[i] = t[i - 1] + 2.0 * ds / (v[i] + v[i - 1]);
+        t[i] = t[i - 1] + 2.0 * ds / (v[i] + v[i - 1]).max(1e-3);
+        // A stop between samples i-1 and i holds the target there for its dwell time.
+        if let Some(e) = &events {
+            for (s_stop, dwell) in &e.stops {
+                if *s_stop > (i - 1) as f32 * ds && *s_stop <= i as f32 * ds {
+                    t[i] += dwell;
+                }
+            }
+        }
     }
     let t_total = t[n - 1];
     let needed = (spec.samples as f32 - 1.0) * spec.dt;

@@ -12,7 +12,8 @@ use super::timing::DynLimits;
 use super::PlannerKind;
 use crate::mission::Mission;
 use crate::rng::{hash_str, Rng};
-use crate::rollout::{continue_plan, execute_prefix, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
+use crate::perception::Sensor;
+use crate::rollout::{continue_plan, execute_prefix, heading, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -165,11 +166,13 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     let (mut uav, mut yaw) = start_state(ctx);
     let mut planner = kind.make();
     let mut fallback: Vec<Vec3> = vec![];
+    let mut sensor = Sensor::new(mission);
     let mut out = Vec::with_capacity(r.max_replans);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let obs = observe(mission, &uav, yaw, &history_world, cloud);
         yaw = obs.frame.yaw;
         let (rec, plan) = label_state(ctx, mission, scene_id, kind, planner.as_mut(), cfg, clock, replan, &uav, &obs, i_now);
         out.push(rec);
@@ -192,11 +195,13 @@ pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     let mut planners: Vec<_> = kinds.iter().map(|k| k.make()).collect();
     driver.reset();
     let mut fallback: Vec<Vec3> = vec![];
+    let mut sensor = Sensor::new(mission);
     let mut out = Vec::with_capacity(r.max_replans * kinds.len());
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let obs = observe(mission, &uav, yaw, &history_world, &ctx.cloud);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let obs = observe(mission, &uav, yaw, &history_world, cloud);
         yaw = obs.frame.yaw;
         for (k, p) in kinds.iter().zip(planners.iter_mut()) {
             out.push(label_state(ctx, mission, scene_id, *k, p.as_mut(), cfg, clock, replan, &uav, &obs, i_now).0);
