@@ -1,5 +1,6 @@
 """End to end: the Python harness (PX4-compatible autopilot + JSBSim vehicle + Zenoh sensors) flies one
-forest-medium FCITL episode with the real Rust `companion run` on loopback."""
+forest-medium FCITL episode with the real Rust `companion run` on loopback, over UDP and over a serial
+line (a pseudo-terminal bridged to the autopilot's UDP link, as a companion on a vehicle's TELEM port)."""
 import json
 import socket
 import subprocess
@@ -26,7 +27,8 @@ def free_port(kind) -> int:
 
 
 @pytest.mark.timeout(240)
-def test_harness_flies_the_rust_companion_collision_free(tmp_path):
+@pytest.mark.parametrize("link", ["udp", "serial"])
+def test_harness_flies_the_rust_companion_collision_free(tmp_path, link):
     out = tmp_path / "flight"
     cmd = [
         sys.executable, "-m", "sitl_harness", "run",
@@ -35,6 +37,7 @@ def test_harness_flies_the_rust_companion_collision_free(tmp_path):
         "--mavlink-port", str(free_port(socket.SOCK_DGRAM)),
         "--autopilot-port", str(free_port(socket.SOCK_DGRAM)),
         "--zenoh", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}",
+        "--mavlink-link", link,
     ]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=230)
     result_path = out / "result.json"
@@ -54,3 +57,7 @@ def test_harness_flies_the_rust_companion_collision_free(tmp_path):
     assert m["reference_rmse_m"] is not None and m["reference_rmse_m"] < 3.0, m
     assert (out / "top_view.png").stat().st_size > 0
     assert (out / "flight.mcap").stat().st_size > 0
+    if link == "serial":
+        bridge = result["serial_bridge"]
+        assert bridge["device"].startswith("/dev/") and bridge["udp_to_serial_bytes"] > 0 and bridge["serial_to_udp_bytes"] > 0, bridge
+        assert "mavlink serial:/dev/" in (out / "companion.log").read_text(), "the companion did not fly the serial link"

@@ -46,7 +46,7 @@ class Flight:
         self.ap = Autopilot(bind=("127.0.0.1", 0), remote=("127.0.0.1", port), signing_key=autopilot_key).start()
         self.log_path = self.dir / "companion.log"
         self.log = open(self.log_path, "wb")
-        cmd = [str(COMPANION), "run", "--mission", str(ROOT / "mission_configs" / "fcitl_id_forest_medium.toml"),
+        cmd = [str(COMPANION), "run", "--arm", "--mission", str(ROOT / "mission_configs" / "fcitl_id_forest_medium.toml"),
                "--config", str(self.dir / "companion.toml"), "--mavlink", f"udpin:127.0.0.1:{port}",
                "--zenoh-listen", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}", "--home-enu", "0,0,0",
                "--planner", "direct-chase", "--log", str(self.dir / "flight.mcap")]

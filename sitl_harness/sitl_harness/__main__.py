@@ -35,7 +35,8 @@ def _run(a) -> int:
                     scene=a.scene, scene_cmd=a.scene_cmd, companion_cmd=a.companion_cmd,
                     companion_args=a.companion_arg, autopilot=a.autopilot, px4_build=a.px4_build,
                     mavlink_url=a.mavlink,
-                    mavlink_port=a.mavlink_port, autopilot_port=a.autopilot_port, zenoh_endpoint=a.zenoh,
+                    mavlink_port=a.mavlink_port, mavlink_link=a.mavlink_link, autopilot_port=a.autopilot_port,
+                    zenoh_endpoint=a.zenoh,
                     prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
                     lidar_latency_s=a.lidar_latency,
@@ -142,6 +143,9 @@ def main(argv=None) -> int:
                    help="px4 mode: PX4 build directory holding bin/px4 and etc/ (default: $FAFP_PX4_BUILD)")
     r.add_argument("--mavlink", default="udpin:127.0.0.1:14550", help="external mode: PX4 telemetry URL")
     r.add_argument("--mavlink-port", type=int, default=14540, help="UDP port the autopilot sends to (companion binds it)")
+    r.add_argument("--mavlink-link", choices=["udp", "serial"], default="udp",
+                   help="the companion's MAVLink link: udp (udpin on --mavlink-port), or serial as on a vehicle "
+                        "(a pseudo-terminal, serial:/dev/pts/N:921600, bridged to --mavlink-port)")
     r.add_argument("--autopilot-port", type=int, default=14580, help="UDP port the internal autopilot binds")
     r.add_argument("--zenoh", default="tcp/127.0.0.1:7447", help="Zenoh endpoint the harness listens on")
     r.add_argument("--prefix", default="fafp/uav0")

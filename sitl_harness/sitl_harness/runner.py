@@ -32,7 +32,7 @@ from .px4_modes import MAIN_OFFBOARD, decode_custom_mode
 from .scene import SceneError, load_scene
 
 SCENE_CMD = "{companion} scene --mission {mission} --episode {episode} --out {scene}"
-COMPANION_CMD = ("{companion} run --scene {scene} --mavlink udpin:127.0.0.1:{mavlink_port} "
+COMPANION_CMD = ("{companion} run --arm --scene {scene} --mavlink {companion_mavlink} "
                  "--zenoh-connect {zenoh_endpoint} --prefix {prefix} --out {out}")
 
 
@@ -54,6 +54,7 @@ class RunConfig:
     px4_build: str | None = None              # px4 mode: PX4 build directory (else $FAFP_PX4_BUILD)
     mavlink_url: str = "udpin:127.0.0.1:14550"  # external mode: PX4 telemetry (GCS link)
     mavlink_port: int = 14540                 # where the autopilot sends (the companion binds it)
+    mavlink_link: str = "udp"                 # the companion's link: "udp", or "serial" (a pty bridged to mavlink_port)
     autopilot_port: int = 14580               # the internal autopilot's own port, as PX4's
     zenoh_endpoint: str = "tcp/127.0.0.1:7447"
     prefix: str = "fafp/uav0"
@@ -147,7 +148,7 @@ class Runner:
         result = {"schema": "fafp.sitl_result.v1", "status": "error", "message": "", "config": _jsonable(asdict(cfg))}
         vehicle = session = sensors = proc = None
         log = None
-        self.px4 = None
+        self.px4 = self.bridge = None
         try:
             scene = self.prepare_scene()
             result.update(mission=scene.mission, episode=scene.episode, seed=scene.seed, profile=cfg.profile)
@@ -157,6 +158,12 @@ class Runner:
             if cfg.profile not in PROFILES:
                 raise RunError(f"unknown sensor profile {cfg.profile!r} (choose from {sorted(PROFILES)})")
             self._preflight()
+            if cfg.mavlink_link == "serial":
+                from .serial_bridge import PtyUdpBridge
+                self.bridge = PtyUdpBridge(cfg.mavlink_port).start()
+                self.event("serial_bridge", device=self.bridge.device, udp_port=cfg.mavlink_port)
+            elif cfg.mavlink_link != "udp":
+                raise RunError(f"--mavlink-link must be udp or serial, got {cfg.mavlink_link!r}")
             vehicle = self._start_vehicle(scene)
             from .zenoh_io import EpisodeClock, SensorPublisher, open_session
             session = self.session = open_session(listen=[cfg.zenoh_endpoint])
@@ -194,6 +201,8 @@ class Runner:
                 result["px4"] = {**self.px4.stop(), "build": str(self.px4.build), "log": "px4.log",
                                  "ready_s": getattr(self, "px4_ready_s", None),
                                  "truth_source": vehicle.truth_source if vehicle is not None else None}
+            if self.bridge is not None:
+                result["serial_bridge"] = self.bridge.stop()
             if log is not None:
                 log.close()
         if self.scene is not None:
@@ -262,6 +271,7 @@ class Runner:
         cfg = self.cfg
         values = {"companion": cfg.companion, "scene": self.scene_path, "mission": cfg.mission or "",
                   "episode": cfg.episode, "out": self.out, "mavlink_port": cfg.mavlink_port,
+                  "companion_mavlink": self.bridge.url if self.bridge is not None else f"udpin:127.0.0.1:{cfg.mavlink_port}",
                   "zenoh_endpoint": cfg.zenoh_endpoint, "prefix": cfg.prefix,
                   "duration": self.scene.duration, "flight_altitude": self.scene.flight_altitude,
                   "mavlink_signing_key": cfg.mavlink_signing_key or ""}

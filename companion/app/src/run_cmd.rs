@@ -64,6 +64,11 @@ pub struct RunArgs {
     /// Planner name (overrides the config's `planner`).
     #[arg(long)]
     planner: Option<String>,
+    /// Arm the vehicle ourselves after the pre-stream (`[offboard] arm = true`): for SITL, the demo
+    /// and the harness. Without it (the default) the companion streams hold setpoints and waits for
+    /// the pilot to arm.
+    #[arg(long)]
+    arm: bool,
 }
 
 fn parse_vec3(s: &str) -> std::result::Result<[f32; 3], String> {
@@ -122,6 +127,7 @@ pub fn run(mut a: RunArgs) -> Result<()> {
             home_enu: a.home_enu,
             log_path: a.log,
             planner: a.planner,
+            arm: a.arm.then_some(true),
         })
         .context("command-line overrides")?;
     let mission_text = std::fs::read_to_string(&mission_path).with_context(|| format!("reading {}", mission_path.display()))?;

@@ -51,7 +51,8 @@ pub enum SensingModel {
 pub struct Sensing {
     #[serde(default = "d_sensing_model")]
     pub model: SensingModel,
-    /// Horizontal field of view (deg), centred on the heading (the ego x axis, toward the target).
+    /// Horizontal field of view (deg), centred on the heading: where the vehicle flies, as
+    /// `companion run` yaws (`rollout::sensor_heading`).
     #[serde(default = "d_hfov")]
     pub hfov_deg: f32,
     /// Elevation range (deg) of the beams.

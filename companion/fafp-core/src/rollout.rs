@@ -251,9 +251,22 @@ pub fn target_history_world(track: &crate::scene::TargetTrack, t: f32, history: 
     (i_now, (0..history).map(|k| track.pos((i_now + k + 1).saturating_sub(history))).collect())
 }
 
-/// The heading a replan faces: toward the newest target sample (the ego frame's x axis), `yaw`
-/// when the target is overhead. The benchmark's lidar looks this way.
-pub fn heading(uav: &Vec3, target_history_world: &[Vec3], yaw: f32) -> f32 {
+/// How far ahead on its plan the vehicle looks (s) and the least travel (m) that counts as moving:
+/// `companion run`'s defaults (`setpoint.yaw_mode = "travel"`, `yaw_lookahead_s`).
+pub const SENSOR_LOOKAHEAD_S: f32 = 1.0;
+pub const SENSOR_MIN_TRAVEL_M: f32 = 0.5;
+
+/// The heading the lidar faces at a replan, as the companion yaws in flight: toward the point
+/// `SENSOR_LOOKAHEAD_S` ahead on the plan being flown (`last_plan`, whose waypoint `k_exec − 1` is
+/// the vehicle now), else toward the newest target sample (`yaw` when that is overhead).
+pub fn sensor_heading(uav: &Vec3, last_plan: &[Vec3], k_exec: usize, dt: f32, target_history_world: &[Vec3], yaw: f32) -> f32 {
+    let ahead = k_exec.saturating_sub(1) + (SENSOR_LOOKAHEAD_S / dt).round() as usize;
+    if let Some(p) = last_plan.get(ahead.min(last_plan.len().saturating_sub(1))) {
+        let d = p - uav;
+        if d.xy().norm() >= SENSOR_MIN_TRAVEL_M {
+            return d.y.atan2(d.x);
+        }
+    }
     EgoFrame::facing(*uav, target_history_world.last().copied().unwrap_or(*uav), yaw).yaw
 }
 
@@ -302,7 +315,8 @@ pub fn run_episode(
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (_, history_world) = target_history_world(track, t, r.history);
-        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let obs = observe(mission, &uav, yaw, &history_world, cloud);
         let frame = obs.frame;
         yaw = frame.yaw;

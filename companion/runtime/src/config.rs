@@ -169,8 +169,10 @@ pub struct TlsCfg {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OffboardCfg {
-    /// Send MAV_CMD_COMPONENT_ARM_DISARM before requesting OFFBOARD.
-    #[serde(default = "d_true")]
+    /// Send MAV_CMD_COMPONENT_ARM_DISARM before requesting OFFBOARD. Off by default: on a vehicle
+    /// the companion streams hold setpoints and waits for the pilot to arm (`companion run --arm`
+    /// turns it on; the demo and the harness do).
+    #[serde(default)]
     pub arm: bool,
     /// Request OFFBOARD ourselves (false: wait for the pilot to switch, then follow).
     #[serde(default = "d_true")]
@@ -402,6 +404,8 @@ pub struct Overrides {
     pub home_enu: Option<[f32; 3]>,
     pub log_path: Option<String>,
     pub planner: Option<String>,
+    /// `Some(true)`: arm the vehicle ourselves (`--arm`).
+    pub arm: Option<bool>,
 }
 
 impl CompanionConfig {
@@ -421,6 +425,7 @@ impl CompanionConfig {
         if let Some(v) = o.home_enu { self.home_enu = v; }
         if let Some(v) = o.log_path { self.log.path = v; }
         if let Some(v) = o.planner { self.planner = v; }
+        if let Some(v) = o.arm { self.offboard.arm = v; }
         self.validate()?;
         Ok(self)
     }

@@ -1,5 +1,7 @@
-//! MAVLink transport and the messages we build. The companion binds the offboard port (`udpin`) and
-//! replies to the last sender, as MAVSDK does; MAVLink 2 out, any version in. Message builders set
+//! MAVLink transport and the messages we build. On UDP the companion binds the offboard port
+//! (`udpin`) and replies to the last sender, as MAVSDK does; on a vehicle it talks to the flight
+//! controller's TELEM port over a serial line (`serial:/dev/ttyACM0:921600`, 8N1, no flow control).
+//! MAVLink 2 out, any version in. Message builders set
 //! every enum/bitflag field explicitly: rust-mavlink's `Default` gives them their *first declared*
 //! value (`base_mode = SAFETY_ARMED`, `type_mask = X_IGNORE`, `coordinate_frame = GLOBAL`).
 //!
@@ -16,7 +18,7 @@ use crate::setpoint::Setpoint;
 use crate::frames::{vec_enu_to_ned, yaw_enu_to_ned, Frames};
 use crate::vehicle::VehicleState;
 use mavlink::dialects::common::{self as c, MavMessage};
-use mavlink::{Connectable, Connection, MavConnection, MavHeader, MavlinkVersion, UdpConfig, UdpMode};
+use mavlink::{Connectable, Connection, MavConnection, MavHeader, MavlinkVersion, SerialConfig, UdpConfig, UdpMode};
 use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavlinkReader, Message, SigningConfig, SigningData};
 use mavlink::error::MessageReadError;
 use std::io::ErrorKind;
@@ -27,20 +29,36 @@ use std::time::Duration;
 /// yaw rate ignored (bit 11 = 0x0800). Bit 9 (force) clear: the a-fields are accelerations.
 pub const TYPE_MASK_PVA_YAW: u16 = 0x0800;
 
-/// Parse `udpin:HOST:PORT` / `udpout:HOST:PORT`.
-pub fn parse_url(url: &str) -> Result<(UdpMode, String)> {
-    let bad = || RuntimeError::Mavlink(format!("`{url}`: expected udpin:HOST:PORT or udpout:HOST:PORT"));
+/// Where the MAVLink link goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkUrl {
+    /// `udpin:HOST:PORT` (bind, reply to the last sender) / `udpout:HOST:PORT` (send there).
+    Udp { bind: bool, addr: String },
+    /// `serial:DEVICE:BAUD`.
+    Serial { device: String, baud: u32 },
+}
+
+/// Parse `udpin:HOST:PORT`, `udpout:HOST:PORT` or `serial:DEVICE:BAUD`.
+pub fn parse_url(url: &str) -> Result<LinkUrl> {
+    let bad = || RuntimeError::Mavlink(format!("`{url}`: expected udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE:BAUD (e.g. serial:/dev/ttyACM0:921600)"));
     let (scheme, addr) = url.split_once(':').ok_or_else(bad)?;
-    let mode = match scheme {
-        "udpin" => UdpMode::Udpin,
-        "udpout" => UdpMode::Udpout,
+    if scheme == "serial" {
+        let (device, baud) = addr.rsplit_once(':').ok_or_else(bad)?;
+        return match baud.parse::<u32>() {
+            Ok(b) if b > 0 && !device.is_empty() => Ok(LinkUrl::Serial { device: device.to_string(), baud: b }),
+            _ => Err(bad()),
+        };
+    }
+    let bind = match scheme {
+        "udpin" => true,
+        "udpout" => false,
         _ => return Err(bad()),
     };
     let (host, port) = addr.rsplit_once(':').ok_or_else(bad)?;
     if host.is_empty() || port.parse::<u16>().is_err() {
         return Err(bad());
     }
-    Ok((mode, addr.to_string()))
+    Ok(LinkUrl::Udp { bind, addr: addr.to_string() })
 }
 
 /// MAVLink 2 signing state of one link: the secret key, our link id and the replay-protection
@@ -158,12 +176,15 @@ impl Link {
     /// Open the connection; `recv` returns after at most `read_timeout` so loops can stop. Loads the
     /// signing key when `signing_key_file` is set (errors name the field, never show the key).
     pub fn open(cfg: &MavlinkCfg, read_timeout: Duration) -> Result<Self> {
-        let (mode, addr) = parse_url(&cfg.url)?;
         let signing = cfg.load_signing_key()?.map(|key| Signing::new(key, cfg.signing_link_id));
-        let mut conn = UdpConfig::new(addr, mode)
-            .read_timeout(read_timeout)
-            .connect::<MavMessage>()
-            .map_err(|e| RuntimeError::Mavlink(format!("{}: {e}", cfg.url)))?;
+        let conn = match parse_url(&cfg.url)? {
+            LinkUrl::Udp { bind, addr } => {
+                let mode = if bind { UdpMode::Udpin } else { UdpMode::Udpout };
+                UdpConfig::new(addr, mode).read_timeout(read_timeout).connect::<MavMessage>()
+            }
+            LinkUrl::Serial { device, baud } => SerialConfig::new(device, baud).timeout(read_timeout).connect::<MavMessage>(),
+        };
+        let mut conn = conn.map_err(|e| RuntimeError::Mavlink(format!("{}: {e}", cfg.url)))?;
         conn.set_protocol_version(MavlinkVersion::V2);
         conn.set_allow_recv_any_version(true);
         if signing.is_some() {
@@ -370,6 +391,10 @@ mod tests {
         assert!(parse_url("tcpin:0.0.0.0:1").is_err());
         assert!(parse_url("udpin:0.0.0.0").is_err());
         assert!(parse_url("udpin::5").is_err());
+        assert_eq!(parse_url("serial:/dev/ttyACM0:921600").unwrap(), LinkUrl::Serial { device: "/dev/ttyACM0".into(), baud: 921600 });
+        for bad in ["serial:/dev/ttyACM0", "serial::921600", "serial:/dev/ttyS0:0", "serial:/dev/ttyS0:fast"] {
+            assert!(parse_url(bad).unwrap_err().to_string().contains("serial:DEVICE:BAUD"), "{bad}");
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! ```text
 //! wait_autopilot ─hb+position─▶ prestream (hold ≥ prestream_s) ─▶ arming ─armed (hb)─▶ request_offboard
 //!   ─OFFBOARD (hb)─▶ takeoff (climb over the hold point) ─altitude─▶ follow
+//!   (`arm = false`, the default: prestream ─▶ wait_arm, streaming hold until the pilot arms ─armed─▶ request_offboard)
 //! takeoff/follow ─mode left OFFBOARD or disarmed─▶ external (report, hold current position; re-request only if reclaim_offboard)
 //! takeoff/follow ─nothing heard for link_loss_s─▶ link_lost (hold last position, keep state)
 //!   ─heartbeat newer than the loss─▶ still OFFBOARD: takeoff/follow | armed, failsafe mode: request_offboard
@@ -26,6 +27,8 @@ pub enum Phase {
     WaitAutopilot,
     PreStream { since: f64 },
     Arming { tries: u32, next_try: f64 },
+    /// `arm = false`: streaming hold until the pilot arms the vehicle.
+    WaitArm,
     RequestOffboard { tries: u32, next_try: f64, sent_at: f64 },
     /// `request_offboard = false`: streaming hold until the pilot selects OFFBOARD.
     WaitPilot,
@@ -47,6 +50,7 @@ impl Phase {
             Phase::WaitAutopilot => "wait_autopilot",
             Phase::PreStream { .. } => "prestream",
             Phase::Arming { .. } => "arming",
+            Phase::WaitArm => "wait_arm",
             Phase::RequestOffboard { .. } => "request_offboard",
             Phase::WaitPilot => "wait_pilot",
             Phase::Takeoff => "takeoff",
@@ -192,11 +196,18 @@ impl Offboard {
             }
             Phase::PreStream { since } => {
                 if now - since >= self.cfg.prestream_s {
-                    if self.cfg.arm && !v.armed() {
+                    if v.armed() {
+                        self.after_arm(now, v, pos);
+                    } else if self.cfg.arm {
                         self.go(now, Phase::Arming { tries: 0, next_try: now });
                     } else {
-                        self.after_arm(now, v, pos);
+                        self.go(now, Phase::WaitArm);
                     }
+                }
+            }
+            Phase::WaitArm => {
+                if v.armed() {
+                    self.after_arm(now, v, pos);
                 }
             }
             Phase::Arming { tries, next_try } => {
@@ -222,6 +233,9 @@ impl Offboard {
                 } else if self.cfg.arm && !v.armed() && tries > 0 {
                     // PX4 disarms a vehicle that does not take off: arm again first.
                     self.go(now, Phase::Arming { tries: 0, next_try: now });
+                } else if !self.cfg.arm && !v.armed() {
+                    // Disarmed before OFFBOARD (the pilot, or PX4's auto-disarm): wait for the pilot again.
+                    self.go(now, Phase::WaitArm);
                 } else {
                     if let Some(a) = v.last_ack {
                         if tries > 0 && a.command == CMD_DO_SET_MODE && a.at >= sent_at && a.result != 0 && a.result != 5 {
@@ -330,8 +344,25 @@ mod tests {
     const OFFB: u32 = 0x0006_0000;
     const POSCTL: u32 = 0x0003_0000;
 
+    /// The harness's and the demo's setting: the companion arms the vehicle itself.
     fn cfg() -> OffboardCfg {
-        OffboardCfg::default()
+        OffboardCfg { arm: true, ..OffboardCfg::default() }
+    }
+
+    #[test]
+    fn by_default_streams_and_waits_for_the_pilot_to_arm() {
+        assert!(!OffboardCfg::default().arm, "arming must be opt-in");
+        let mut m = Offboard::new(OffboardCfg::default(), 3.0, 2.5);
+        let mut cmds = run(&mut m, 0.0, 10.0, GROUND, |t| heard(POSCTL, false, t));
+        assert!(cmds.is_empty(), "sent {cmds:?} to a disarmed vehicle");
+        assert_eq!(m.phase().name(), "wait_arm");
+        assert_eq!(m.desired(), Desired::Hold(GROUND));
+        // The pilot arms: now OFFBOARD is requested (never an arm command).
+        cmds = run(&mut m, 10.0, 10.5, GROUND, |t| heard(POSCTL, true, t));
+        assert!(!cmds.is_empty() && cmds.iter().all(|c| c.1 == Command::SetOffboard), "{cmds:?}");
+        // Disarmed again before OFFBOARD: back to waiting.
+        run(&mut m, 10.5, 11.0, GROUND, |t| heard(POSCTL, false, t));
+        assert_eq!(m.phase().name(), "wait_arm");
     }
 
     fn veh(mode: u32, armed: bool, t: f64) -> VehicleState {

@@ -36,6 +36,7 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
             zenoh_listen: vec![format!("tcp/127.0.0.1:{zport}")],
             prefix: Some("test/hs".into()),
             planner: Some("direct-chase".into()),
+            arm: Some(true),
             ..Default::default()
         })
         .unwrap();

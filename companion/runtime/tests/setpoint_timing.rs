@@ -1,7 +1,9 @@
-//! Setpoint timing at the receiving peer over 60 s with the planner replanning back to back
-//! (Future-MPC, period 0.05 s so it never idles). Ignored by default (60 s); run with
-//! `cargo test -p fafp-runtime --test setpoint_timing -- --ignored --nocapture`
-//! (`FAFP_TIMING_S` changes the duration). Figures go to docs/BENCHMARKS.md "Setpoint timing".
+//! Setpoint timing at the receiving peer with the planner replanning back to back (Future-MPC,
+//! period 0.05 s so it never idles). The CI-sized check flies 10 s of following with bounds that
+//! hold on a busy machine (20 Hz kept: median interval within 1 ms, no gap ≥ 2 periods); the 60 s
+//! measurement behind docs/BENCHMARKS.md "Setpoint timing" (p99 ≤ 2 ms) is ignored by default, run it
+//! with `cargo test --release -p fafp-runtime --test setpoint_timing -- --ignored --nocapture`
+//! (`FAFP_TIMING_S` changes its duration).
 use fafp_core::mission::Mission;
 use fafp_runtime::codec::cloud::encode_cloud;
 use fafp_runtime::config::{CompanionConfig, Overrides};
@@ -18,6 +20,26 @@ fn unix() -> f64 {
 #[ignore = "60 s measurement; see docs/BENCHMARKS.md"]
 fn setpoint_interval_jitter_with_planner_running() {
     let secs: f64 = std::env::var("FAFP_TIMING_S").ok().and_then(|s| s.parse().ok()).unwrap_or(60.0);
+    let t = measure(secs);
+    assert!(t.p99 <= 2.0, "p99 {:.3} ms > 2 ms", t.p99);
+}
+
+#[test]
+fn setpoints_keep_20_hz_while_the_planner_runs() {
+    let t = measure(10.0);
+    assert!(t.p50 <= 1.0, "median |interval − 50 ms| {:.3} ms > 1 ms", t.p50);
+    assert!(t.max < 50.0, "a gap of {:.1} ms: a setpoint was skipped", 50.0 + t.max);
+}
+
+/// |interval − 50 ms| percentiles (ms) over the following part of one flight.
+struct Timing {
+    p50: f64,
+    p99: f64,
+    max: f64,
+}
+
+/// Fly `secs` s of following against the fake autopilot and measure the setpoint intervals.
+fn measure(secs: f64) -> Timing {
     let mav = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let zport = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let mut cfg = CompanionConfig::default()
@@ -26,6 +48,7 @@ fn setpoint_interval_jitter_with_planner_running() {
             zenoh_listen: vec![format!("tcp/127.0.0.1:{zport}")],
             prefix: Some("timing".into()),
             planner: Some("future-mpc".into()),
+            arm: Some(true),
             ..Default::default()
         })
         .unwrap();
@@ -76,7 +99,7 @@ fn setpoint_interval_jitter_with_planner_running() {
         st["plan"]["mean_latency_s"].as_f64().unwrap() * 1e3,
         st["plan"]["max_latency_s"].as_f64().unwrap() * 1e3
     );
-    assert!(span > secs - 10.0);
+    assert!(span > 0.5 * secs, "followed for {span:.1} s only");
     assert!(replans as f64 > span, "planner kept running: {replans} replans");
-    assert!(p99 <= 2.0, "p99 {p99:.3} ms > 2 ms");
+    Timing { p50, p99, max }
 }

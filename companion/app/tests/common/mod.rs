@@ -40,7 +40,7 @@ pub fn spawn_companion(mav: u16, extra: &[String]) -> Child {
         cmd.args(["--config", &format!("{root}/mission_configs/companion.toml")]);
     }
     cmd.args(["--mission", &format!("{root}/mission_configs/id_forest_medium.toml")])
-        .args(["--mavlink", &format!("udpin:127.0.0.1:{mav}"), "--planner", "direct-chase"])
+        .args(["--mavlink", &format!("udpin:127.0.0.1:{mav}"), "--planner", "direct-chase", "--arm"])
         .args(extra)
         .stderr(Stdio::inherit())
         .spawn()

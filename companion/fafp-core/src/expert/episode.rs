@@ -13,7 +13,7 @@ use super::PlannerKind;
 use crate::mission::Mission;
 use crate::rng::{hash_str, Rng};
 use crate::perception::Sensor;
-use crate::rollout::{continue_plan, execute_prefix, heading, observe, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
+use crate::rollout::{continue_plan, execute_prefix, observe, sensor_heading, predict_and_plan, target_history_world, Clock, EpisodeContext, Observation, Planner, Predictor, UavState};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -171,7 +171,8 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let obs = observe(mission, &uav, yaw, &history_world, cloud);
         yaw = obs.frame.yaw;
         let (rec, plan) = label_state(ctx, mission, scene_id, kind, planner.as_mut(), cfg, clock, replan, &uav, &obs, i_now);
@@ -200,7 +201,8 @@ pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, heading(&uav.position, &history_world, yaw));
+        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
+        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let obs = observe(mission, &uav, yaw, &history_world, cloud);
         yaw = obs.frame.yaw;
         for (k, p) in kinds.iter().zip(planners.iter_mut()) {
