@@ -168,21 +168,25 @@ impl ObstacleField {
         self.shapes.is_empty()
     }
 
-    /// Distance from `p` to the nearest obstacle surface, searched within `max_dist` (returns
-    /// `max_dist` when nothing is closer). 0 inside an obstacle.
-    pub fn distance(&self, p: &Vec3, max_dist: f32) -> f32 {
-        let mut best = max_dist;
-        let pt = Point3::from(*p);
-        let r = max_dist;
+    /// Grid cells (x0, y0, x1, y1, inclusive) covering the square of half-size `r` around `p`; None
+    /// when it misses the grid.
+    fn cell_range(&self, p: &Vec3, r: f32) -> Option<(usize, usize, usize, usize)> {
         let cx0 = ((p.x - r - self.origin[0]) / self.cell).floor();
         let cy0 = ((p.y - r - self.origin[1]) / self.cell).floor();
         let cx1 = ((p.x + r - self.origin[0]) / self.cell).floor();
         let cy1 = ((p.y + r - self.origin[1]) / self.cell).floor();
         if cx1 < 0.0 || cy1 < 0.0 || cx0 >= self.nx as f32 || cy0 >= self.ny as f32 {
-            return best;
+            return None;
         }
-        let (cx0, cy0) = (cx0.max(0.0) as usize, cy0.max(0.0) as usize);
-        let (cx1, cy1) = ((cx1 as usize).min(self.nx - 1), (cy1 as usize).min(self.ny - 1));
+        Some((cx0.max(0.0) as usize, cy0.max(0.0) as usize, (cx1 as usize).min(self.nx - 1), (cy1 as usize).min(self.ny - 1)))
+    }
+
+    /// Distance from `p` to the nearest obstacle surface, searched within `max_dist` (returns
+    /// `max_dist` when nothing is closer). 0 inside an obstacle.
+    pub fn distance(&self, p: &Vec3, max_dist: f32) -> f32 {
+        let mut best = max_dist;
+        let pt = Point3::from(*p);
+        let Some((cx0, cy0, cx1, cy1)) = self.cell_range(p, max_dist) else { return best };
         for cy in cy0..=cy1 {
             for cx in cx0..=cx1 {
                 // A shape in several cells is measured once per cell: the minimum is the same.
@@ -233,15 +237,7 @@ impl ObstacleField {
     /// `p` horizontally.
     pub fn near(&self, p: &Vec3, radius: f32) -> Vec<usize> {
         let r = radius;
-        let cx0 = ((p.x - r - self.origin[0]) / self.cell).floor();
-        let cy0 = ((p.y - r - self.origin[1]) / self.cell).floor();
-        let cx1 = ((p.x + r - self.origin[0]) / self.cell).floor();
-        let cy1 = ((p.y + r - self.origin[1]) / self.cell).floor();
-        if cx1 < 0.0 || cy1 < 0.0 || cx0 >= self.nx as f32 || cy0 >= self.ny as f32 {
-            return vec![];
-        }
-        let (cx0, cy0) = (cx0.max(0.0) as usize, cy0.max(0.0) as usize);
-        let (cx1, cy1) = ((cx1 as usize).min(self.nx - 1), (cy1 as usize).min(self.ny - 1));
+        let Some((cx0, cy0, cx1, cy1)) = self.cell_range(p, r) else { return vec![] };
         let mut out: Vec<usize> = vec![];
         for cy in cy0..=cy1 {
             for cx in cx0..=cx1 {

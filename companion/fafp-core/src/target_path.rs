@@ -155,6 +155,26 @@ fn clearance_at(field: &ObstacleField, p: [f32; 2], z: f32) -> f32 {
     field.distance(&Vec3::new(p[0], p[1], z), CLR_CAP)
 }
 
+/// Move `p` up the clearance gradient by `(want − clearance).min(max_step)` when it is closer than
+/// `want`; false when it is clear or the gradient vanishes (deep inside an obstacle).
+fn push_out(field: &ObstacleField, p: &mut [f32; 2], z: f32, want: f32, max_step: f32) -> bool {
+    let c = clearance_at(field, *p, z);
+    if c >= want {
+        return false;
+    }
+    let e = 0.05;
+    let gx = clearance_at(field, [p[0] + e, p[1]], z) - clearance_at(field, [p[0] - e, p[1]], z);
+    let gy = clearance_at(field, [p[0], p[1] + e], z) - clearance_at(field, [p[0], p[1] - e], z);
+    let gn = (gx * gx + gy * gy).sqrt();
+    if gn <= 1e-6 {
+        return false;
+    }
+    let step = (want - c).min(max_step);
+    p[0] += step * gx / gn;
+    p[1] += step * gy / gn;
+    true
+}
+
 /// Laplacian smoothing with an obstacle push-back; endpoints fixed.
 fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
     let n = pts.len();
@@ -169,18 +189,7 @@ fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
         }
         if it % 2 == 0 {
             for p in pts.iter_mut().take(n - 1).skip(1) {
-                let c = clearance_at(field, *p, z);
-                if c < want {
-                    let e = 0.05;
-                    let gx = clearance_at(field, [p[0] + e, p[1]], z) - clearance_at(field, [p[0] - e, p[1]], z);
-                    let gy = clearance_at(field, [p[0], p[1] + e], z) - clearance_at(field, [p[0], p[1] - e], z);
-                    let gn = (gx * gx + gy * gy).sqrt();
-                    if gn > 1e-6 {
-                        let step = (want - c).min(0.1);
-                        p[0] += step * gx / gn;
-                        p[1] += step * gy / gn;
-                    }
-                }
+                push_out(field, p, z, want, 0.1);
             }
         }
     }
@@ -211,20 +220,7 @@ fn push_clear(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
     for _ in 0..40 {
         let mut moved = false;
         for p in pts.iter_mut() {
-            let c = clearance_at(field, *p, z);
-            if c >= want {
-                continue;
-            }
-            let e = 0.05;
-            let gx = clearance_at(field, [p[0] + e, p[1]], z) - clearance_at(field, [p[0] - e, p[1]], z);
-            let gy = clearance_at(field, [p[0], p[1] + e], z) - clearance_at(field, [p[0], p[1] - e], z);
-            let gn = (gx * gx + gy * gy).sqrt();
-            if gn > 1e-6 {
-                let step = (want - c).min(0.05);
-                p[0] += step * gx / gn;
-                p[1] += step * gy / gn;
-                moved = true;
-            }
+            moved |= push_out(field, p, z, want, 0.05);
         }
         if !moved {
             break;
