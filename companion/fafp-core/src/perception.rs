@@ -205,7 +205,8 @@ pub fn lidar_scan(field: &ObstacleField, origin: &Vec3, yaw: f32, sensing: &Sens
 pub struct Sensor {
     sensing: Sensing,
     range: f32,
-    scans: VecDeque<(f32, Vec<Vec3>)>,
+    /// (time, hit points as PointIndex takes them).
+    scans: VecDeque<(f32, Vec<[f32; 3]>)>,
     current: Option<PointIndex>,
 }
 
@@ -221,11 +222,11 @@ impl Sensor {
             SensingModel::AllRound => cloud,
             SensingModel::Lidar => {
                 let scan = lidar_scan(field, origin, yaw, &self.sensing, self.range);
-                self.scans.push_back((t, scan));
+                self.scans.push_back((t, scan.iter().map(|p| [p.x, p.y, p.z]).collect()));
                 while self.scans.front().is_some_and(|(s, _)| t - s > self.sensing.memory_s + 1e-4) {
                     self.scans.pop_front();
                 }
-                let pts: Vec<[f32; 3]> = self.scans.iter().flat_map(|(_, s)| s.iter().map(|p| [p.x, p.y, p.z])).collect();
+                let pts: Vec<[f32; 3]> = self.scans.iter().flat_map(|(_, s)| s.iter().copied()).collect();
                 self.current.insert(PointIndex::new(&pts))
             }
         }

@@ -175,6 +175,12 @@ fn push_out(field: &ObstacleField, p: &mut [f32; 2], z: f32, want: f32, max_step
     true
 }
 
+/// Point `i` moved 0.3 of the way along the discrete Laplacian of its neighbours.
+fn laplacian_step(pts: &[[f32; 2]], i: usize) -> [f32; 2] {
+    let lap = [pts[i - 1][0] + pts[i + 1][0] - 2.0 * pts[i][0], pts[i - 1][1] + pts[i + 1][1] - 2.0 * pts[i][1]];
+    [pts[i][0] + 0.3 * lap[0], pts[i][1] + 0.3 * lap[1]]
+}
+
 /// Laplacian smoothing with an obstacle push-back; endpoints fixed.
 fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
     let n = pts.len();
@@ -183,9 +189,7 @@ fn smooth(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, want: f32) {
     }
     for it in 0..120 {
         for i in 1..n - 1 {
-            let lap = [pts[i - 1][0] + pts[i + 1][0] - 2.0 * pts[i][0], pts[i - 1][1] + pts[i + 1][1] - 2.0 * pts[i][1]];
-            pts[i][0] += 0.3 * lap[0];
-            pts[i][1] += 0.3 * lap[1];
+            pts[i] = laplacian_step(pts, i);
         }
         if it % 2 == 0 {
             for p in pts.iter_mut().take(n - 1).skip(1) {
@@ -205,8 +209,7 @@ fn smooth_within(field: &ObstacleField, pts: &mut [[f32; 2]], z: f32, floor: f32
     }
     for _ in 0..120 {
         for i in 1..n - 1 {
-            let lap = [pts[i - 1][0] + pts[i + 1][0] - 2.0 * pts[i][0], pts[i - 1][1] + pts[i + 1][1] - 2.0 * pts[i][1]];
-            let q = [pts[i][0] + 0.3 * lap[0], pts[i][1] + 0.3 * lap[1]];
+            let q = laplacian_step(pts, i);
             if clearance_at(field, q, z) >= floor.min(clearance_at(field, pts[i], z)) {
                 pts[i] = q;
             }
