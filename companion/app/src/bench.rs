@@ -43,8 +43,9 @@ pub struct BenchArgs {
     /// Spatial bias (m) added to predicted futures (the paper's predictor-stress test uses 8).
     #[arg(long, default_value_t = 0.0)]
     pub future_bias: f32,
-    /// Target predictor shared by every method: constant-velocity (default) or learned.
-    #[arg(long, default_value = "constant-velocity")]
+    /// Target predictor shared by every method: `learned` (the Mamba predictor, default),
+    /// `constant-velocity`, or `oracle` (the target's true future; the predictor ablation's bound).
+    #[arg(long, default_value = registry::DEFAULT_PREDICTOR)]
     pub predictor: String,
     /// Temperature of the flow planners' initial noise (default: the fixed 0.25, chosen on episode
     /// seed 7; 1 = the textbook N(0, I); 0 samples the network's deterministic mean path). Every
@@ -116,7 +117,7 @@ pub fn prepare(a: &BenchArgs) -> Result<Vec<Group>> {
     for name in &a.methods {
         registry::make_planner_with(name, a.noise_scale)?;
     }
-    registry::make_predictor_named(&a.predictor)?;
+    registry::bench_predictor(&a.predictor)?;
     if let Some(t) = a.threads {
         // Only the first call in a process sets the global pool (the paper suite runs several benches).
         let _ = rayon::ThreadPoolBuilder::new().num_threads(t).build_global();
@@ -138,14 +139,14 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: a.contacts };
+    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: a.contacts, oracle_futures: a.predictor == registry::ORACLE };
     let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()
         .map(|&(g, e)| -> Result<Vec<(EpisodeRow, Vec<ContactRow>)>> {
             let gr = &groups[g];
             let scene = &gr.scenes[e];
             let ctx = EpisodeContext::new(scene);
-            let predictor = registry::make_predictor_named(&a.predictor)?;
+            let predictor = registry::bench_predictor(&a.predictor)?;
             let clock = WallClock::new();
             let mut out = vec![];
             for method in &a.methods {

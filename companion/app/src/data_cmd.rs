@@ -48,10 +48,13 @@ pub struct DataArgs {
     #[arg(long)]
     pub replans: Option<usize>,
     /// DAgger: the states are the ones this planner visits (e.g. flow-base, run as the benchmark
-    /// runs it, with the constant-velocity futures it was trained on), labelled by every expert.
-    /// Default: the expert's own rollout.
+    /// runs it, with `--predictor`'s futures), labelled by every expert. Default: the expert's own
+    /// rollout.
     #[arg(long)]
     pub driver: Option<String>,
+    /// Target predictor of the DAgger driver: `learned` (default) or `constant-velocity`.
+    #[arg(long, default_value = registry::DEFAULT_PREDICTOR)]
+    pub predictor: String,
 }
 
 /// Per-planner tallies.
@@ -96,7 +99,7 @@ fn existing(path: &Path, planners: &[PlannerKind]) -> Option<BTreeMap<String, Ta
     planners.iter().all(|p| t.contains_key(p.name())).then_some(t)
 }
 
-fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path, driver: Option<&str>) -> Result<Outcome> {
+fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path, driver: Option<&str>, predictor: &str) -> Result<Outcome> {
     let path = dir.join(format!("{}.jsonl", e.id));
     if let Some(t) = existing(&path, planners) {
         return Ok(Outcome::Kept(t));
@@ -112,7 +115,7 @@ fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig,
         Some(name) => {
             // The DAgger round behind the shipped weights drove the learner at unit temperature.
             let mut d = registry::make_planner_with(name, UNIT_NOISE_SCALE)?;
-            driven_episode(&ctx, m, &e.id, planners, cfg, &clock, d.as_mut(), registry::make_predictor().as_ref())
+            driven_episode(&ctx, m, &e.id, planners, cfg, &clock, d.as_mut(), registry::make_predictor_named(predictor)?.as_ref())
         }
         None => planners.iter().flat_map(|&k| expert_episode(&ctx, m, &e.id, k, cfg, &clock)).collect(),
     };
@@ -151,6 +154,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     if let Some(d) = &a.driver {
         // Fail before the scene loop when the driver (or its weights) is unavailable.
         registry::make_planner_with(d, UNIT_NOISE_SCALE).with_context(|| format!("--driver {d}"))?;
+        registry::make_predictor_named(&a.predictor).context("--predictor")?;
     }
     if let Some(t) = a.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
@@ -180,7 +184,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     let outcomes: Vec<(String, Outcome)> = entries
         .par_iter()
         .map(|e| {
-            let o = run_scene(e, &ms[e.mission], &planners, &cfg, &dir, a.driver.as_deref());
+            let o = run_scene(e, &ms[e.mission], &planners, &cfg, &dir, a.driver.as_deref(), &a.predictor);
             bar.inc(1);
             o.map(|o| (e.id.clone(), o))
         })
@@ -223,6 +227,7 @@ pub fn run(a: DataArgs) -> Result<()> {
         "missions": ms.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
         "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
         "driver": a.driver,
+        "driver_predictor": a.driver.as_ref().map(|_| a.predictor.clone()),
         "scenes": ids.len(),
         "skipped": skipped,
         "split": { "train": split.train.len(), "val": split.val.len(), "test": split.test.len() },

@@ -15,6 +15,7 @@ mod registry;
 mod report;
 mod run_cmd;
 mod scene_cmd;
+mod target_tracks;
 mod train_cmd;
 mod train_predictor_cmd;
 

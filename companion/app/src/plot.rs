@@ -43,11 +43,11 @@ pub fn run(a: PlotArgs) -> Result<()> {
 pub fn plot_mission(m: &Mission, episode: usize, methods: &[String], out: &Path, show_plans: bool) -> Result<()> {
     let scene = generate_episode(m, episode)?;
     let ctx = EpisodeContext::new(&scene);
-    let predictor = registry::make_predictor();
+    let predictor = registry::make_predictor_named(registry::DEFAULT_PREDICTOR)?;
     let mut runs = vec![];
     for name in methods {
         let mut p = registry::make_planner(name)?;
-        let res = run_episode(&ctx, m, p.as_mut(), predictor.as_ref(), &WallClock::new(), RolloutOptions { future_bias: 0.0, record_plans: show_plans });
+        let res = run_episode(&ctx, m, p.as_mut(), predictor.as_ref(), &WallClock::new(), RolloutOptions { record_plans: show_plans, ..Default::default() });
         let met = episode_metrics(&res, m.rollout.dt, m.rollout.track_tolerance);
         runs.push((format!("{name}: ADE {:.2} CR {:.3} STT@8 {:.2}", met.ade, met.cr, met.stt), res));
     }

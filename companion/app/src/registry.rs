@@ -100,12 +100,21 @@ pub fn make_planner_with(name: &str, noise_scale: f32) -> Result<Box<dyn Planner
     planners::make(name).ok_or_else(|| anyhow!("unknown method `{name}` (available: {})", planner_names().join(", ")))
 }
 
-/// The predictor every method shares (the paper: same target predictor for all methods). Default:
-/// constant velocity + turn-rate hypotheses — the futures the shipped flow planners were trained on;
-/// the learned Mamba predictor is on par with it in closed loop (docs/results/predictor_closed_loop.md)
-/// and is chosen with `--predictor learned`.
-pub fn make_predictor() -> Box<dyn Predictor> {
-    Box::new(ConstantVelocityPredictor::default())
+/// The predictor every method shares by default (the paper: one target predictor for all methods):
+/// the learned Mamba predictor.
+pub const DEFAULT_PREDICTOR: &str = "learned";
+pub const PREDICTOR_NAMES: [&str; 2] = ["learned", "constant-velocity"];
+
+/// The benchmark's oracle "predictor": the rollout feeds the target's true future instead.
+pub const ORACLE: &str = "oracle";
+
+/// A predictor for the benchmark: any of [`PREDICTOR_NAMES`], or [`ORACLE`] (the rollout replaces
+/// the predictor, so a placeholder is returned).
+pub fn bench_predictor(name: &str) -> Result<Box<dyn Predictor>> {
+    if name == ORACLE {
+        return Ok(Box::new(ConstantVelocityPredictor::default()));
+    }
+    make_predictor_named(name).map_err(|e| anyhow!("{e} (the benchmark also takes `{ORACLE}`)"))
 }
 
 /// A predictor by name: `learned` (errors when its weights do not load) or `constant-velocity`.
@@ -113,6 +122,6 @@ pub fn make_predictor_named(name: &str) -> Result<Box<dyn Predictor>> {
     match name {
         "learned" => Ok(Box::new(fafp_predictor_net::predictor::default_shared().map_err(|e| anyhow!("predictor `learned`: {e}"))?)),
         "constant-velocity" => Ok(Box::new(ConstantVelocityPredictor::default())),
-        _ => Err(anyhow!("unknown predictor `{name}` (available: learned, constant-velocity)")),
+        _ => Err(anyhow!("unknown predictor `{name}` (available: {})", PREDICTOR_NAMES.join(", "))),
     }
 }

@@ -64,6 +64,10 @@ pub struct RunArgs {
     /// Planner name (overrides the config's `planner`).
     #[arg(long)]
     planner: Option<String>,
+    /// Target predictor (overrides the config's `predictor`): `learned` (the default; its weights
+    /// are loaded and checked before anything starts) or `constant-velocity`.
+    #[arg(long)]
+    predictor: Option<String>,
     /// Arm the vehicle ourselves after the pre-stream (`[offboard] arm = true`): for SITL, the demo
     /// and the harness. Without it (the default) the companion streams hold setpoints and waits for
     /// the pilot to arm.
@@ -127,15 +131,16 @@ pub fn run(mut a: RunArgs) -> Result<()> {
             home_enu: a.home_enu,
             log_path: a.log,
             planner: a.planner,
+            predictor: a.predictor,
             arm: a.arm.then_some(true),
         })
         .context("command-line overrides")?;
     let mission_text = std::fs::read_to_string(&mission_path).with_context(|| format!("reading {}", mission_path.display()))?;
     let mission = Mission::from_toml(&mission_text).with_context(|| format!("mission {}", mission_path.display()))?;
     let planner = registry::make_planner(&cfg.planner)?;
-    let predictor = registry::make_predictor();
-    eprintln!("companion run: planner {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",
-        cfg.planner, cfg.mavlink.url, cfg.zenoh.mode, cfg.zenoh.listen, cfg.zenoh.connect, cfg.zenoh.prefix, cfg.home_enu,
+    let predictor = registry::make_predictor_named(&cfg.predictor)?;
+    eprintln!("companion run: planner {}, predictor {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",
+        cfg.planner, cfg.predictor, cfg.mavlink.url, cfg.zenoh.mode, cfg.zenoh.listen, cfg.zenoh.connect, cfg.zenoh.prefix, cfg.home_enu,
         if cfg.log.path.is_empty() { "off" } else { &cfg.log.path });
     let comp = Companion::start(cfg, mission, planner, predictor).context("starting the runtime")?;
     let stop = comp.stop_flag();

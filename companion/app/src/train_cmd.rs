@@ -68,7 +68,8 @@ pub fn run(a: TrainArgs) -> Result<()> {
     };
     let tc = TrainConfig::from_file(&a.config)?;
     let mut bar = Bar(None, 0, 0.0);
-    let report = train::run(&tc, stage, &mut bar).with_context(|| format!("training with {}", a.config.display()))?;
+    let predictor = crate::registry::make_predictor_named(&tc.predictor).with_context(|| format!("{}: predictor", a.config.display()))?;
+    let report = train::run(&tc, stage, predictor.as_ref(), &mut bar).with_context(|| format!("training with {}", a.config.display()))?;
     if let Some(b) = &bar.0 {
         b.finish_and_clear();
     }

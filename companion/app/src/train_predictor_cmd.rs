@@ -1,14 +1,15 @@
-//! `companion train-predictor`: train the Mamba target predictor on the expert JSONL and run the
-//! paper's predictor quality probe (issue 3, item 2).
+//! `companion train-predictor`: train the Mamba target predictor on target tracks made from the
+//! scene generator (`target_tracks`) and run the paper's predictor quality probe.
 //!
-//! `companion train-predictor --data out/expert --out weights/predictor [--minutes 12]` trains
-//! (one thread), keeps the best-on-validation checkpoint, then probes it. `--probe` only probes an
-//! existing checkpoint. The probe writes docs/results/predictor_probe.md and the "Target predictor"
-//! section of docs/TRAINING.md.
+//! `companion train-predictor --out weights/predictor [--scenes 3000] [--minutes 20]` makes the
+//! tracks, trains, keeps the best-on-validation checkpoint, then probes it on the held-out test
+//! scenes. `--probe` only probes an existing checkpoint. The probe writes
+//! docs/results/predictor_probe.md and the "Target predictor" section of docs/TRAINING.md.
 use anyhow::{Context, Result};
 use clap::Args;
 use fafp_core::predictor::ConstantVelocityPredictor;
-use fafp_predictor_net::data::{load_scenes, load_split, prepare_all};
+use crate::target_tracks;
+use fafp_predictor_net::data::prepare_all;
 use fafp_predictor_net::probe::{bins, evaluate, markdown, ProbeRow, PER_BIN};
 use fafp_predictor_net::train::{train, TrainEvent, TrainOptions};
 use fafp_predictor_net::{Config, LearnedPredictor};
@@ -18,20 +19,44 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub struct TrainPredictorArgs {
-    /// Expert data directory (split.json, scenes/*.jsonl).
-    #[arg(long, default_value = "out/expert")]
-    pub data: PathBuf,
+    /// Training scenes in the pool (split 80/10/10 by scene; ~25 samples each).
+    #[arg(long, default_value_t = 3000)]
+    pub scenes: usize,
+    /// Target tracks file stem: reused when it holds this pool (same scenes, driver, missions),
+    /// else made and written there. Empty: always make them.
+    #[arg(long, default_value = "out/tracks/target_tracks")]
+    pub tracks: PathBuf,
+    /// Make the target tracks again even when the file holds this pool (after a generator change).
+    #[arg(long)]
+    pub fresh_tracks: bool,
+    /// Planner that flies the UAV while the target is observed.
+    #[arg(long, default_value = crate::target_tracks::DEFAULT_DRIVER)]
+    pub driver: String,
     /// Checkpoint stem: writes <out>.safetensors and <out>.json.
     #[arg(long, default_value = "weights/predictor")]
     pub out: PathBuf,
-    /// Wall-time budget for training (minutes).
-    #[arg(long, default_value_t = 12.0)]
+    /// Optimiser steps (the budget that makes a run reproducible).
+    #[arg(long, default_value_t = 4000)]
+    pub steps: usize,
+    /// Steps between validations (the best validation checkpoint is kept).
+    #[arg(long, default_value_t = 250)]
+    pub eval_every: usize,
+    /// Peak learning rate (warm-up 100 steps, cosine decay).
+    #[arg(long, default_value_t = 6e-4)]
+    pub lr: f64,
+    /// Weight of the confidence (cross-entropy toward the best hypothesis) term.
+    #[arg(long, default_value_t = 0.5)]
+    pub ce_weight: f64,
+    /// Continue from this checkpoint stem (weights and normalisation statistics) instead of a fresh
+    /// initialisation: a second stage with other settings.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Wall-time guard for training (minutes): a slower machine stops early and says so.
+    #[arg(long, default_value_t = 40.0)]
     pub minutes: f64,
-    #[arg(long, default_value_t = 15)]
-    pub epochs: usize,
     #[arg(long, default_value_t = 32)]
     pub batch: usize,
-    /// Compute threads (the machine is shared: default one).
+    /// Training threads (the target tracks are made on every core).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
     /// Only run the quality probe on the checkpoint at --out.
@@ -49,16 +74,25 @@ pub struct TrainPredictorArgs {
 }
 
 pub fn run(a: TrainPredictorArgs) -> Result<()> {
-    std::env::set_var("RAYON_NUM_THREADS", a.threads.to_string());
-    let _ = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build_global();
     let cfg = Config::small();
-    let split = load_split(&a.data).with_context(|| format!("reading {}/split.json (run `companion data --out {} --scenes 300` first)", a.data.display(), a.data.display()))?;
+    let t = Instant::now();
+    let cache = (!a.tracks.as_os_str().is_empty()).then_some(a.tracks.as_path());
+    let tracks = target_tracks::load_or_generate(cache, !a.fresh_tracks, a.scenes, &a.driver, a.probe)?;
+    eprintln!("train-predictor: target tracks of {} scenes made in {:.1}s", tracks.samples.len(), t.elapsed().as_secs_f64());
+    // candle's matmuls take their thread count from this variable at each call.
+    std::env::set_var("RAYON_NUM_THREADS", a.threads.to_string());
     if !a.probe {
-        let t = Instant::now();
-        let tr = prepare_all(&load_scenes(&a.data, &split.train, &cfg)?, &cfg)?;
-        let va = prepare_all(&load_scenes(&a.data, &split.val, &cfg)?, &cfg)?;
-        eprintln!("train-predictor: {} train / {} val records (dedup by scene, replan) loaded in {:.1}s; {} thread(s)", tr.len(), va.len(), t.elapsed().as_secs_f64(), a.threads);
-        let opts = TrainOptions { epochs: a.epochs, batch: a.batch, max_seconds: a.minutes * 60.0, ..Default::default() };
+        let tr = prepare_all(&tracks.of(&tracks.split.train), &cfg)?;
+        let va = prepare_all(&tracks.of(&tracks.split.val), &cfg)?;
+        eprintln!("train-predictor: {} train / {} val records", tr.len(), va.len());
+        if a.steps == 0 || a.eval_every == 0 {
+            anyhow::bail!("--steps and --eval-every must be >= 1");
+        }
+        let opts = TrainOptions { epochs: a.steps.div_ceil(a.eval_every), epoch_steps: a.eval_every, batch: a.batch, lr: a.lr, warmup: 100, ce_weight: a.ce_weight, init: a.init.clone(), max_seconds: a.minutes * 60.0, max_steps: Some(a.steps), provenance: serde_json::json!({
+            "command": std::env::args().collect::<Vec<_>>().join(" "),
+            "data": format!("target tracks of {} v2 ID training scenes (episode seed {}), driver {} with constant-velocity futures; split {} / {} / {} scenes", tracks.samples.len(), fafp_core::expert::dataset::TRAIN_EPISODE_SEED, a.driver, tracks.split.train.len(), tracks.split.val.len(), tracks.split.test.len()),
+            "train_records": tr.len(), "val_records": va.len(),
+        }), ..Default::default() };
         let pb = ProgressBar::new(0);
         pb.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} steps {msg}").map_err(|e| anyhow::anyhow!("{e}"))?);
         let mut on = |ev: TrainEvent| match ev {
@@ -82,6 +116,9 @@ pub fn run(a: TrainPredictorArgs) -> Result<()> {
         };
         let rep = train(&cfg, &tr, &va, &opts, &a.out, &mut on)?;
         pb.finish_and_clear();
+        if rep.steps < a.steps {
+            eprintln!("train-predictor: WARNING stopped after {} of {} steps at the {} min wall-time guard", rep.steps, a.steps, a.minutes);
+        }
         eprintln!("train-predictor: {} params, {} steps, best epoch {}, {:.0}s -> {}", rep.params, rep.steps, rep.best_epoch, rep.wall_seconds, a.out.display());
         let log = a.out.with_extension("train_log.json");
         std::fs::write(&log, serde_json::to_string_pretty(&rep)?).with_context(|| log.display().to_string())?;
@@ -89,13 +126,12 @@ pub fn run(a: TrainPredictorArgs) -> Result<()> {
             return Ok(());
         }
     }
-    probe(&a, &split.test, &cfg)
+    probe(&a, &tracks.of(&tracks.split.test), &cfg)
 }
 
-fn probe(a: &TrainPredictorArgs, test_ids: &[String], cfg: &Config) -> Result<()> {
+fn probe(a: &TrainPredictorArgs, test: &[fafp_predictor_net::data::Sample], cfg: &Config) -> Result<()> {
     let learned = LearnedPredictor::load(&a.out).with_context(|| format!("loading {}", a.out.display()))?;
-    let test = load_scenes(&a.data, test_ids, cfg)?;
-    let (simple, complex) = bins(&test, PER_BIN, 0);
+    let (simple, complex) = bins(test, PER_BIN, 0);
     let cv = ConstantVelocityPredictor::default();
     let mut rows: Vec<ProbeRow> = vec![];
     let t = Instant::now();
@@ -138,13 +174,14 @@ fn section(table: &str, n_test: usize, ns: usize, nc: usize, us: f64, training: 
     let cfg = Config::small();
     let log = epoch_table(&a.out.with_extension("train_log.json"));
     format!(
-        "Commands: `companion train-predictor --data {data} --out {out} --minutes {min}` (train on one thread, then probe; \
-stage `predictor` of `scripts/train_all`), `companion train-predictor --probe` (probe the shipped checkpoint only).\n\n\
+        "Commands: `companion train-predictor --scenes {scenes} --driver {driver} --steps {steps} --out {out} --threads {threads}` \
+(make the target tracks, train, then probe; stage `predictor` of `scripts/train_all`), `companion train-predictor --probe` (probe the shipped checkpoint only).\n\n\
 **Model** (`companion/predictor-net`, candle, one definition for training and inference). Inputs are mapped into a \
 target-canonical frame (origin at the current target, x along its least-squares heading over the last 4 samples). \
 History tokens (L = {l}): canonical position, finite-difference velocity and acceleration, relative timestamp → linear \
 embedding, plus a context vector (PointNet over ≤ {mp} ego obstacle points with a masked max-pool, UAV velocity / \
-acceleration / position relative to the target, target speed) added to every token. Backbone: {nl} Mamba blocks \
+acceleration / position relative to the target, target speed, and the nearest obstacle point in each of 16 \
+bearing sectors around the target, capped at 8 m) added to every token. Backbone: {nl} Mamba blocks \
 (d_model {d}, expand {e}, state N {n}, Δ rank {r}, causal depthwise conv {kc}; input-dependent Δ, B, C, diagonal \
 A = −exp(A_log), sequential selective scan over the 16 tokens, SiLU gate, pre-RMSNorm residual). Head on the last token \
 + context: K = {k} × H = {h} residuals on constant-velocity extrapolation (scaled per step by the training residual \
@@ -154,8 +191,11 @@ every tensor's name, shape, dtype and finiteness.\n\n\
 **Objective**: relaxed winner-takes-all (weight 0.95 on the min-ADE hypothesis, 0.05 shared by the others) on ADE in \
 metres + 0.5 × cross-entropy of the logits toward the winner; AdamW lr 2e-4, wd 1e-4, global grad-norm clip 1.0, \
 batch 32, 15 epochs nominal bounded by `--minutes`; validation each epoch; the checkpoint kept is the best validation \
-top-1 (most confident hypothesis) ADE. Records are deduplicated by (scene id, replan): the four planners' records of a \
-state share the target track (their ego frames differ after the first replan; only the first successful one is used).\n\n\
+top-1 (most confident hypothesis) ADE.\n\n\
+**Data** (`companion/app/src/target_tracks.rs`): the ID missions of benchmark v2 at the training episode seed, {scenes} \
+scenes split 80/10/10 by scene id; in each, a UAV flown by `{driver}` (constant-velocity futures) observes the target at \
+every replan as a planner does (16-sample history, forward lidar points, UAV state); each observation with the \
+target's true 12.8 s future is one record.\n\n\
 {log}\n\
 **Probe** (paper Appendix \"Target Predictor Quality Probe\"). Held-out records: the test split's {n_test} unique states. \
 Complexity score = mean absolute heading-change rate of the ground-truth 12.8 s future (rad/s: absolute wrapped \
@@ -166,28 +206,35 @@ constant-velocity rows are `fafp_core::predictor::ConstantVelocityPredictor` (CV
 with back-test logits) on the same records. Learned `predict` median latency: {us:.0} µs (one thread, release, incl. \
 feature extraction).\n\n{table}\n\
 Checkpoint training summary (from the weights' JSON): `{training}`\n",
-        data = a.data.display(), out = a.out.display(), min = a.minutes, l = cfg.history, mp = cfg.max_points, nl = cfg.n_layers,
+        scenes = a.scenes, driver = a.driver, threads = a.threads, out = a.out.display(), steps = a.steps, l = cfg.history, mp = cfg.max_points, nl = cfg.n_layers,
         d = cfg.d_model, e = cfg.expand, n = cfg.d_state, r = cfg.dt_rank, kc = cfg.d_conv, k = cfg.k, h = cfg.horizon
     )
 }
 
-/// An honest reading of the table: learned vs constant velocity per bin, and the paper's numbers.
+/// An honest reading of the table: learned vs constant velocity per bin, the issue's goals on
+/// complex targets, and the paper's numbers.
 fn verdict(rows: &[ProbeRow]) -> String {
     let mut s = String::from("\n**Reading.** ");
     for b in rows.chunks(4) {
         if let [t1, mk, c1, cmk] = b {
-            let better = t1.ade < c1.ade && t1.fde < c1.fde;
             s += &format!(
-                "{}: learned top-1 ADE/FDE {:.2}/{:.2} m vs constant-velocity {:.2}/{:.2} m ({}, {:+.0} % ADE); min-over-K {:.2}/{:.2} vs {:.2}/{:.2} m. ",
-                t1.bin, t1.ade, t1.fde, c1.ade, c1.fde, if better { "learned better" } else { "learned NOT better" }, 100.0 * (t1.ade / c1.ade - 1.0), mk.ade, mk.fde, cmk.ade, cmk.fde
+                "{}: learned top-1 ADE/FDE {:.2}/{:.2} m vs constant-velocity {:.2}/{:.2} m ({:.2}× CV's ADE); min-over-K {:.2}/{:.2} m \
+({:.2}× CV's top-1 ADE) vs CV's {:.2}/{:.2} m; top-1 is the best hypothesis in {:.0} % of records (CV: {:.0} %). ",
+                t1.bin, t1.ade, t1.fde, c1.ade, c1.fde, t1.ade / c1.ade, mk.ade, mk.fde, mk.ade / c1.ade, cmk.ade, cmk.fde, 100.0 * t1.top1_best, 100.0 * c1.top1_best
             );
         }
     }
-    s += "The paper reports ADE/FDE below 0.28/0.65 m on its probe; we do not reproduce that: over the 12.8 s horizon our \
-forest targets (≈1.5–2.5 m/s, 10th–90th percentile) turn unpredictably, so even the best of four hypotheses is metres off and the most confident \
-one is an average-case guess. The gap between top-1 and min-over-K is where a better confidence head would help; \
-validation top-1 ADE also fluctuates from epoch to epoch (±0.5 m) while the validation loss falls steadily. \
-Closed-loop effect with future-mpc on the ID suite: docs/results/predictor_closed_loop.md.\n";
+    if let Some([t1, mk, c1, _]) = rows.chunks(4).find(|b| b[0].bin == "Complex").and_then(|b| <&[ProbeRow; 4]>::try_from(b).ok()) {
+        let goal = |ok: bool| if ok { "met" } else { "NOT met" };
+        s += &format!(
+            "\n\nGoals on complex targets: top-1 ADE ≤ 0.6 × CV's: {:.2}× ({}); min-over-4 ≤ 0.4 × CV's top-1: {:.2}× ({}); top-1 is the best in ≥ 50 %: {:.0} % ({}). ",
+            t1.ade / c1.ade, goal(t1.ade <= 0.6 * c1.ade), mk.ade / c1.ade, goal(mk.ade <= 0.4 * c1.ade), 100.0 * t1.top1_best, goal(t1.top1_best >= 0.5)
+        );
+    }
+    s += "The paper reports target ADE/FDE 0.21/0.45 m (simple) and 0.28/0.64 m (complex) without giving its horizon or \
+target motion; ours is 12.8 s of benchmark-v2 targets that sprint to 7 m/s, stop for 1–3 s and double back at random, so \
+the along-track error of any single guess is metres and we do not reproduce the paper's figure. Closed-loop effect: \
+docs/BENCHMARKS.md, \"Predictor ablation\".\n";
     s
 }
 

@@ -125,6 +125,23 @@ pub struct RolloutOptions {
     pub future_bias: f32,
     /// Keep every replan's world-frame plan in the result (for figures).
     pub record_plans: bool,
+    /// Replace the predictor by the target's true future (every hypothesis; the paper's oracle
+    /// ablation). The predictor passed in is then unused.
+    pub oracle_futures: bool,
+}
+
+/// The target's true future as K identical hypotheses (for the oracle ablation).
+struct OracleFutures(Vec<Vec3>);
+
+impl Predictor for OracleFutures {
+    fn name(&self) -> &str {
+        "oracle"
+    }
+
+    fn predict(&self, input: &PredictorInput) -> Result<TargetFutures> {
+        let h: Vec<Vec3> = self.0.iter().take(input.horizon).copied().collect();
+        Ok(TargetFutures { hypotheses: vec![h; input.k.max(1)], logits: vec![0.0; input.k.max(1)] })
+    }
 }
 
 /// Executed episode.
@@ -314,12 +331,17 @@ pub fn run_episode(
     let mut sensor = Sensor::new(mission);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
-        let (_, history_world) = target_history_world(track, t, r.history);
+        let (i_now, history_world) = target_history_world(track, t, r.history);
         let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
         let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let obs = observe(mission, &uav, yaw, &history_world, cloud);
         let frame = obs.frame;
         yaw = frame.yaw;
+        let oracle = opts.oracle_futures.then(|| OracleFutures((1..=r.horizon).map(|k| frame.point_to_ego(&track.pos(i_now + k))).collect()));
+        let predictor: &dyn Predictor = match &oracle {
+            Some(o) => o,
+            None => predictor,
+        };
         let started = clock.now_secs();
         let plan = predict_and_plan(mission, &obs, planner, predictor, replan, opts.future_bias);
         res.replan_seconds.push(clock.now_secs() - started);

@@ -110,3 +110,37 @@ fn direct_chase_collides_more_than_future_mpc_in_a_dense_forest() {
     }
     assert!(naive > mpc, "direct-chase CR {naive} vs future-mpc {mpc}");
 }
+
+/// Holds position and keeps the first future point of every replan's most confident hypothesis
+/// (world frame).
+struct FutureSpy(Vec<Vec3>);
+impl Planner for FutureSpy {
+    fn name(&self) -> &str {
+        "spy"
+    }
+    fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>> {
+        let f = input.futures;
+        self.0.push(input.frame.point_to_world(&f.hypotheses[f.best()][0]));
+        Ok(vec![Vec3::zeros(); input.horizon])
+    }
+}
+
+#[test]
+fn oracle_futures_are_the_targets_true_future() {
+    let m = mission(0.06);
+    let scene = generate_episode(&m, 0).unwrap();
+    let ctx = EpisodeContext::new(&scene);
+    let run = |oracle: bool| {
+        let mut spy = FutureSpy(vec![]);
+        run_episode(&ctx, &m, &mut spy, &ConstantVelocityPredictor::default(), &FrozenClock, RolloutOptions { oracle_futures: oracle, ..Default::default() });
+        spy.0
+    };
+    let (truth, cv) = (run(true), run(false));
+    assert_eq!(truth.len(), 25);
+    for (r, p) in truth.iter().enumerate() {
+        let t = (r * m.rollout.k_exec) as f32 * m.rollout.dt;
+        let want = scene.target.pos(scene.target.index_at(t) + 1);
+        assert!((p - want).norm() < 1e-4, "replan {r}: {p:?} vs {want:?}");
+    }
+    assert!(truth.iter().zip(&cv).any(|(a, b)| (a - b).norm() > 1e-3), "the predictor's futures differ from the truth somewhere");
+}

@@ -93,6 +93,8 @@ pub fn record_sample(
 pub fn load_scene(cfg: &Config, path: &Path, predictor: &dyn Predictor) -> Result<Vec<Sample>> {
     let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
     let mut out = vec![];
+    let predictor = RepeatMemo { inner: predictor, last: std::sync::Mutex::new(None) };
+    let predictor = &predictor;
     for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
         let line = line.map_err(|e| io_err(path, e))?;
         if line.trim().is_empty() {
@@ -105,6 +107,35 @@ pub fn load_scene(cfg: &Config, path: &Path, predictor: &dyn Predictor) -> Resul
         }
     }
     Ok(out)
+}
+
+/// A predictor that answers a repeated input from memory: the DAgger records of one state (one per
+/// expert) are adjacent and share the observation, so the (learned, costly) prediction runs once.
+struct RepeatMemo<'a> {
+    inner: &'a dyn Predictor,
+    last: std::sync::Mutex<Option<(Vec<u32>, fafp_core::rollout::TargetFutures)>>,
+}
+
+impl Predictor for RepeatMemo<'_> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn predict(&self, i: &PredictorInput) -> fafp_core::error::Result<fafp_core::rollout::TargetFutures> {
+        let key: Vec<u32> = i.target_history.iter().chain(i.obstacles).chain([&i.uav.position, &i.uav.velocity, &i.uav.acceleration])
+            .flat_map(|p| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .chain([i.dt.to_bits(), i.horizon as u32, i.k as u32])
+            .collect();
+        let mut last = self.last.lock().map_err(|_| fafp_core::error::CoreError::InvalidInput("predictor memo poisoned".into()))?;
+        if let Some((k, f)) = last.as_ref() {
+            if *k == key {
+                return Ok(f.clone());
+            }
+        }
+        let f = self.inner.predict(i)?;
+        *last = Some((key, f.clone()));
+        Ok(f)
+    }
 }
 
 /// Train and validation samples from an expert folder (`split.json` + `scenes/<id>.jsonl`).

@@ -10,7 +10,7 @@ use crate::error::{io_err, FlowNetError, Result};
 use crate::model::is_adapter_param;
 use crate::optim::AdamW;
 use candle_core::{Device, Tensor, Var};
-use fafp_core::predictor::ConstantVelocityPredictor;
+use fafp_core::rollout::Predictor;
 use fafp_core::rng::Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -90,6 +90,14 @@ pub struct TrainConfig {
     pub max_scenes: usize,
     #[serde(default = "d_true")]
     pub resume: bool,
+    /// The target predictor whose futures condition the network (`learned` or
+    /// `constant-velocity`): the caller resolves the name and passes the predictor to [`run`].
+    #[serde(default = "d_predictor")]
+    pub predictor: String,
+}
+
+fn d_predictor() -> String {
+    "learned".into()
 }
 
 impl TrainConfig {
@@ -359,7 +367,9 @@ pub fn stage_config(tc: &TrainConfig, stage: Stage) -> Result<Config> {
     }
 }
 
-pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Result<TrainReport> {
+/// Train `stage` as `tc` says; `predictor` (the one `tc.predictor` names) makes the futures every
+/// record is conditioned on, as the benchmark's predictor makes them at inference.
+pub fn run(tc: &TrainConfig, stage: Stage, predictor: &dyn Predictor, progress: &mut dyn Progress) -> Result<TrainReport> {
     let started = Instant::now();
     let cfg = stage_config(tc, stage)?;
     progress.log(&format!(
@@ -367,10 +377,9 @@ pub fn run(tc: &TrainConfig, stage: Stage, progress: &mut dyn Progress) -> Resul
         tc.data.display(),
         cfg.preset
     ));
-    let predictor = ConstantVelocityPredictor::default();
-    let (mut train, mut val) = load_split(&cfg, &tc.data, &predictor, tc.max_scenes)?;
+    let (mut train, mut val) = load_split(&cfg, &tc.data, predictor, tc.max_scenes)?;
     for extra in &tc.extra_data {
-        let (t, v) = load_split(&cfg, extra, &predictor, tc.max_scenes)?;
+        let (t, v) = load_split(&cfg, extra, predictor, tc.max_scenes)?;
         progress.log(&format!("+ {}: {} train / {} val samples", extra.display(), t.len(), v.len()));
         train.extend(t);
         val.extend(v);
@@ -541,7 +550,7 @@ fn training_record(
         "base_weights": tc.base_weights,
         "batch_size": tc.batch_size,
         "lr": tc.lr, "weight_decay": tc.weight_decay, "grad_clip": tc.grad_clip,
-        "predictor": "constant-velocity",
+        "predictor": tc.predictor,
         "params_trained": params_trained,
         "best_epoch": state.best_epoch,
         "best_val_loss": state.best_val,

@@ -92,12 +92,17 @@ pub fn load_weights(path: &Path, meta: &Meta, dev: &Device) -> Result<HashMap<St
 
 /// Build the network from a checkpoint stem.
 pub fn load_net(stem: &Path, dev: &Device) -> Result<(PredictorNet, Meta)> {
-    let (w, j) = paths(stem);
-    let meta = load_meta(&j)?;
-    let tensors = load_weights(&w, &meta, dev)?;
+    let (tensors, meta) = load_checked(stem, dev)?;
     let vb = VarBuilder::from_tensors(tensors, DType::F32, dev);
     let net = PredictorNet::new(&meta.config, &meta.stats, vb)?;
     Ok((net, meta))
+}
+
+/// The checked tensors and metadata of a checkpoint stem.
+pub fn load_checked(stem: &Path, dev: &Device) -> Result<(HashMap<String, Tensor>, Meta)> {
+    let (w, j) = paths(stem);
+    let meta = load_meta(&j)?;
+    Ok((load_weights(&w, &meta, dev)?, meta))
 }
 
 /// Parameter count of a var map.

@@ -1,16 +1,9 @@
-//! Predictor training data from the expert JSONL (`<dir>/split.json`, `<dir>/scenes/<id>.jsonl`).
-//!
-//! Each state is recorded once per expert planner (4×) with the same target track; records are
-//! deduplicated by (scene_id, replan), keeping the first successful one.
+//! Predictor samples (a target observation with its true future) and their model features.
 use crate::config::Config;
-use crate::error::{io_err, NetError, Result};
+use crate::error::Result;
 use crate::features::{extract, Canon, RawFeatures};
-use fafp_core::expert::dataset::Split;
-use fafp_core::expert::episode::ExpertRecord;
+use fafp_core::expert::episode::TargetObservation;
 use fafp_core::Vec3;
-use std::collections::HashSet;
-use std::io::BufRead;
-use std::path::Path;
 
 /// One predictor observation with its ground-truth future, in the ego frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,54 +18,20 @@ pub struct Sample {
     pub dt: f32,
 }
 
-fn v3(a: &[f32; 3]) -> Vec3 {
-    Vec3::new(a[0], a[1], a[2])
-}
-
 impl Sample {
-    pub fn from_record(r: &ExpertRecord) -> Sample {
+    /// A target observation of a driven rollout (`fafp_core::expert::episode::target_observations`).
+    pub fn from_observation(scene_id: &str, o: &TargetObservation, dt: f32) -> Sample {
         Sample {
-            scene_id: r.scene_id.clone(),
-            replan: r.replan,
-            history: r.target_history.iter().map(v3).collect(),
-            future: r.target_future.iter().map(v3).collect(),
-            obstacles: r.obstacles.iter().map(v3).collect(),
-            uav_vel: v3(&r.uav_state.velocity),
-            uav_acc: v3(&r.uav_state.acceleration),
-            dt: r.dt,
+            scene_id: scene_id.into(),
+            replan: o.replan,
+            history: o.obs.history.clone(),
+            future: o.future.clone(),
+            obstacles: o.obs.obstacles.clone(),
+            uav_vel: o.obs.uav.velocity,
+            uav_acc: o.obs.uav.acceleration,
+            dt,
         }
     }
-}
-
-pub fn load_split(dir: &Path) -> Result<Split> {
-    let p = dir.join("split.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| io_err(&p, e))?;
-    serde_json::from_str(&text).map_err(|e| NetError::Parse { path: p.display().to_string(), reason: e.to_string() })
-}
-
-/// Samples of the given scenes, deduplicated by (scene_id, replan); only `success` records, and only
-/// those with the model's L and H.
-pub fn load_scenes(dir: &Path, ids: &[String], cfg: &Config) -> Result<Vec<Sample>> {
-    let mut out = Vec::new();
-    let mut seen: HashSet<(String, usize)> = HashSet::new();
-    for id in ids {
-        let p = dir.join("scenes").join(format!("{id}.jsonl"));
-        let f = std::fs::File::open(&p).map_err(|e| io_err(&p, e))?;
-        for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
-            let line = line.map_err(|e| io_err(&p, e))?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let r: ExpertRecord = serde_json::from_str(&line).map_err(|e| NetError::Parse { path: format!("{}:{}", p.display(), i + 1), reason: e.to_string() })?;
-            if !r.success || r.target_history.len() != cfg.history || r.target_future.len() != cfg.horizon {
-                continue;
-            }
-            if seen.insert((r.scene_id.clone(), r.replan)) {
-                out.push(Sample::from_record(&r));
-            }
-        }
-    }
-    Ok(out)
 }
 
 /// A sample turned into model features once, with its ground truth in the canonical frame.

@@ -10,9 +10,15 @@ use fafp_core::Vec3;
 
 /// Per history token: canonical position (3), velocity (3), acceleration (3), relative time (1).
 pub const TOKEN_FEATS: usize = 10;
+/// Horizontal sectors around the target in which the nearest observed obstacle point is a feature:
+/// where the target can go next is where the obstacles leave room (it avoids the same ones).
+pub const SECTORS: usize = 16;
+/// Sector distances are capped at this range (m), the planner's perception radius.
+pub const SECTOR_RANGE: f32 = 8.0;
 /// Context: UAV position (3), velocity (3), acceleration (3) in the canonical frame, target speed,
-/// target vertical speed, UAV–target distance.
-pub const CTX_FEATS: usize = 12;
+/// target vertical speed, UAV–target distance, then per sector the nearest obstacle point's
+/// horizontal distance from the target (capped at SECTOR_RANGE; the cap when the sector is empty).
+pub const CTX_FEATS: usize = 12 + SECTORS;
 /// Per obstacle point: canonical position (3), horizontal distance to the target (1).
 pub const POINT_FEATS: usize = 4;
 
@@ -120,12 +126,23 @@ pub fn extract(history: &[Vec3], obstacles: &[Vec3], uav_vel: &Vec3, uav_acc: &V
     ctx.extend_from_slice(&[c.speed, c.vz, uav.norm()]);
     let mut points = Vec::with_capacity(obstacles.len().min(max_points) * POINT_FEATS);
     let mut n_points = 0;
+    let mut sectors = [SECTOR_RANGE; SECTORS];
     for o in obstacles.iter().filter(|o| finite(o)).take(max_points) {
         let q = c.point_in(o);
-        points.extend_from_slice(&[q.x, q.y, q.z, q.xy().norm()]);
+        let r = q.xy().norm();
+        points.extend_from_slice(&[q.x, q.y, q.z, r]);
         n_points += 1;
+        let s = sector_of(q.y.atan2(q.x));
+        sectors[s] = sectors[s].min(r);
     }
+    ctx.extend_from_slice(&sectors);
     Ok((c, RawFeatures { tokens, ctx, points, n_points }))
+}
+
+/// Sector index of a canonical bearing (rad); sector 0 is centred straight ahead.
+fn sector_of(bearing: f32) -> usize {
+    let w = std::f32::consts::TAU / SECTORS as f32;
+    ((bearing + 0.5 * w).rem_euclid(std::f32::consts::TAU) / w) as usize % SECTORS
 }
 
 #[cfg(test)]
@@ -143,5 +160,19 @@ mod tests {
         assert!((c.point_out(&Vec3::new(base[189], base[190], base[191])) - truth).norm() < 1e-3);
         assert_eq!((f.tokens.len(), f.ctx.len(), f.n_points), (16 * TOKEN_FEATS, CTX_FEATS, 1));
         assert!(extract(&h[..4], &[], &Vec3::zeros(), &Vec3::zeros(), 16, 0.2, 8).is_err());
+    }
+
+    #[test]
+    fn free_space_sectors_see_the_nearest_point_around_the_target() {
+        // Target moving along +x at the origin; one point 2 m ahead, one 3 m to its left.
+        let h: Vec<Vec3> = (0..16).map(|i| Vec3::new(-0.3 * (15 - i) as f32, 0.0, 0.0)).collect();
+        let pts = [Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 3.0, 1.0), Vec3::new(0.0, 5.0, 1.0)];
+        let (_, f) = extract(&h, &pts, &Vec3::zeros(), &Vec3::zeros(), 16, 0.2, 8).unwrap();
+        let s = &f.ctx[12..];
+        assert_eq!(s.len(), SECTORS);
+        assert!((s[0] - 2.0).abs() < 1e-5, "ahead: {}", s[0]);
+        assert!((s[SECTORS / 4] - 3.0).abs() < 1e-5, "left: {}", s[SECTORS / 4]);
+        assert_eq!(s[SECTORS / 2], SECTOR_RANGE, "behind is empty");
+        assert_eq!(sector_of(-1e-3), 0);
     }
 }

@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod data;
 pub mod error;
+pub mod fast;
 pub mod features;
 pub mod mamba;
 pub mod model;
@@ -13,6 +14,7 @@ pub mod predictor;
 pub mod probe;
 pub mod stats;
 pub mod synthetic;
+pub mod tracks_file;
 pub mod train;
 
 pub use config::Config;

@@ -1,8 +1,9 @@
 //! The learned predictor behind `fafp_core::rollout::Predictor`.
 use crate::batch::{build, Item};
-use crate::checkpoint::{load_net, Meta};
+use crate::checkpoint::{load_checked, Meta};
 use crate::error::{NetError, Result};
-use crate::features::extract;
+use crate::fast::FastNet;
+use crate::features::{extract, Canon, RawFeatures};
 use crate::model::PredictorNet;
 use candle_core::Device;
 use fafp_core::error::CoreError;
@@ -12,10 +13,11 @@ use std::path::{Path, PathBuf};
 
 pub const NAME: &str = "learned";
 
-/// Mamba predictor loaded from a checkpoint. Inference is `&self` (candle tensors are immutable), so
-/// it is `Send + Sync`.
+/// Mamba predictor loaded from a checkpoint. Inference is `&self` (plain weights, immutable), so it
+/// is `Send + Sync`; it runs [`FastNet`], the candle network's batch-1 twin.
 pub struct LearnedPredictor {
     net: PredictorNet,
+    fast: FastNet,
     meta: Meta,
     dev: Device,
 }
@@ -36,8 +38,25 @@ pub fn default_stem() -> PathBuf {
 impl LearnedPredictor {
     pub fn load(stem: &Path) -> Result<Self> {
         let dev = Device::Cpu;
-        let (net, meta) = load_net(stem, &dev)?;
-        Ok(LearnedPredictor { net, meta, dev })
+        let (tensors, meta) = load_checked(stem, &dev)?;
+        let fast = FastNet::new(&meta.config, &meta.stats, &tensors)?;
+        let net = PredictorNet::new(&meta.config, &meta.stats, candle_nn::VarBuilder::from_tensors(tensors, candle_core::DType::F32, &dev))?;
+        Ok(LearnedPredictor { net, fast, meta, dev })
+    }
+
+    /// The candle network's output for one observation (canonical futures [K][H][3], logits): the
+    /// reference the fast path is tested against.
+    pub fn forward_candle(&self, canon: &Canon, feats: &RawFeatures) -> Result<(Vec<Vec<[f32; 3]>>, Vec<f32>)> {
+        let batch = build(&[Item { canon, feats }], &self.meta.config, &self.meta.stats, &self.dev)?;
+        let (fut, logits) = self.net.forward(&batch)?;
+        let fut = fut.squeeze(0)?.to_vec3::<f32>()?;
+        let fut = fut.iter().map(|h| h.iter().map(|p| [p[0], p[1], p[2]]).collect()).collect();
+        Ok((fut, logits.squeeze(0)?.to_vec1::<f32>()?))
+    }
+
+    /// The fast path's output for one observation (same layout as [`Self::forward_candle`]).
+    pub fn forward_fast(&self, canon: &Canon, feats: &RawFeatures) -> (Vec<Vec<[f32; 3]>>, Vec<f32>) {
+        self.fast.forward(canon, feats, &self.meta.stats)
     }
 
     pub fn meta(&self) -> &Meta {
@@ -54,10 +73,10 @@ impl LearnedPredictor {
             return Err(NetError::Input(format!("horizon {} / k {} not in 1..={} / 1..", input.horizon, input.k, cfg.horizon)));
         }
         let (canon, feats) = extract(input.target_history, input.obstacles, &input.uav.velocity, &input.uav.acceleration, cfg.history, cfg.dt, cfg.max_points)?;
-        let batch = build(&[Item { canon: &canon, feats: &feats }], cfg, &self.meta.stats, &self.dev)?;
-        let (fut, logits) = self.net.forward(&batch)?;
-        let fut = fut.squeeze(0)?.to_vec3::<f32>()?; // [K][H][3]
-        let logits = logits.squeeze(0)?.to_vec1::<f32>()?;
+        let (fut, logits) = self.forward_fast(&canon, &feats); // [K][H][3], [K]
+        if !logits.iter().chain(fut.iter().flatten().flatten()).all(|x| x.is_finite()) {
+            return Err(NetError::Input("non-finite prediction".into()));
+        }
         // Most confident first; K hypotheses of which the top `input.k` are returned.
         let mut order: Vec<usize> = (0..logits.len()).collect();
         order.sort_by(|a, b| logits[*b].total_cmp(&logits[*a]));

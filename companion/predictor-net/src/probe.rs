@@ -61,6 +61,9 @@ pub struct ProbeRow {
     pub ade: f64,
     pub fde: f64,
     pub finite_rate: f64,
+    /// Share of records whose most confident hypothesis is also the best (lowest ADE) of the K:
+    /// the confidence calibration (1/K for a blind choice).
+    pub top1_best: f64,
 }
 
 /// Evaluate a predictor on records: (top-1-by-confidence row, min-over-K row).
@@ -84,7 +87,9 @@ pub fn evaluate(pred: &dyn Predictor, label: &str, bin: &str, records: &[&Sample
         top.ade += a;
         top.fde += fd;
         let errs: Vec<(f64, f64)> = f.hypotheses.iter().map(|h| err(h)).collect();
-        mk.ade += errs.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
+        let min_ade = errs.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
+        top.top1_best += f64::from(u8::from(a <= min_ade));
+        mk.ade += min_ade;
         mk.fde += errs.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
     }
     let n = records.len().max(1) as f64;
@@ -94,15 +99,17 @@ pub fn evaluate(pred: &dyn Predictor, label: &str, bin: &str, records: &[&Sample
         r.ade /= finite.max(1) as f64;
         r.fde /= finite.max(1) as f64;
     }
+    top.top1_best /= finite.max(1) as f64;
     mk.complexity = top.complexity;
     mk.finite_rate = top.finite_rate;
+    mk.top1_best = top.top1_best;
     (top, mk)
 }
 
 pub fn markdown(rows: &[ProbeRow]) -> String {
-    let mut s = String::from("| Predictor | Bin | Records | Complexity (rad/s) | Target ADE (m) | Target FDE (m) | Finite rate |\n|---|---|---:|---:|---:|---:|---:|\n");
+    let mut s = String::from("| Predictor | Bin | Records | Complexity (rad/s) | Target ADE (m) | Target FDE (m) | Top-1 is best | Finite rate |\n|---|---|---:|---:|---:|---:|---:|---:|\n");
     for r in rows {
-        s += &format!("| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} |\n", r.method, r.bin, r.records, r.complexity, r.ade, r.fde, r.finite_rate);
+        s += &format!("| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n", r.method, r.bin, r.records, r.complexity, r.ade, r.fde, r.top1_best, r.finite_rate);
     }
     s
 }

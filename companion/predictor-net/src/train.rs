@@ -1,6 +1,8 @@
 //! Training: winner-takes-all min-over-K ADE + cross-entropy of the logits toward the winner,
-//! AdamW (lr 2e-4, wd 1e-4), global grad-norm clip 1.0, validation each epoch, best-on-validation
-//! checkpoint (top-1-by-confidence ADE), bounded by wall time.
+//! AdamW with linear warm-up and cosine decay over the step budget, global grad-norm clip 1.0,
+//! validation every `epoch_steps` steps (an "epoch" here is a validation period; the data is walked
+//! in reshuffled passes across them), best-on-validation checkpoint (top-1-by-confidence ADE).
+//! The step budget makes a run reproducible; the wall-time bound only guards a slow machine.
 use crate::batch::{build, Item};
 use crate::checkpoint::{param_count, save, Meta, META_SCHEMA};
 use crate::config::Config;
@@ -16,9 +18,14 @@ use std::time::Instant;
 
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
+    /// Validation periods.
     pub epochs: usize,
+    /// Steps per validation period (capped at one pass over the data).
+    pub epoch_steps: usize,
     pub batch: usize,
+    /// Peak learning rate (after `warmup` steps, then cosine decay to 5 % at the last step).
     pub lr: f64,
+    pub warmup: usize,
     pub weight_decay: f64,
     pub clip: f64,
     /// Relaxed WTA: the non-winners get this total weight (keeps all K hypotheses learning).
@@ -29,11 +36,15 @@ pub struct TrainOptions {
     /// Stop after this many optimiser steps in total (smoke tests).
     pub max_steps: Option<usize>,
     pub seed: u64,
+    /// What made the data and the run (command, inputs), stored in the checkpoint's JSON.
+    pub provenance: serde_json::Value,
+    /// Warm start: continue from this checkpoint stem (its weights and normalisation statistics).
+    pub init: Option<std::path::PathBuf>,
 }
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        TrainOptions { epochs: 15, batch: 32, lr: 2e-4, weight_decay: 1e-4, clip: 1.0, wta_eps: 0.05, ce_weight: 0.5, max_seconds: 12.0 * 60.0, max_steps: None, seed: 0 }
+        TrainOptions { epochs: 15, epoch_steps: usize::MAX, batch: 32, lr: 2e-4, warmup: 0, weight_decay: 1e-4, clip: 1.0, wta_eps: 0.05, ce_weight: 0.5, max_seconds: 12.0 * 60.0, max_steps: None, seed: 0, provenance: serde_json::Value::Null, init: None }
     }
 }
 
@@ -197,30 +208,58 @@ pub fn train(cfg: &Config, train: &[Prepared], val: &[Prepared], opts: &TrainOpt
     }
     let t0 = Instant::now();
     let dev = Device::Cpu;
-    let stats = Stats::fit(train.iter().map(|p| (&p.feats, p.residual(cfg))), cfg.horizon);
-    let varmap = VarMap::new();
+    let init = opts.init.as_ref().map(|stem| crate::checkpoint::load_meta(&crate::checkpoint::paths(stem).1)).transpose()?;
+    if let Some(m) = &init {
+        if m.config != *cfg {
+            return Err(NetError::Input(format!("--init checkpoint has config {:?}, training {:?}", m.config, cfg)));
+        }
+    }
+    let stats = match &init {
+        Some(m) => m.stats.clone(),
+        None => Stats::fit(train.iter().map(|p| (&p.feats, p.residual(cfg))), cfg.horizon),
+    };
+    let mut varmap = VarMap::new();
     let net = PredictorNet::new(cfg, &stats, VarBuilder::from_varmap(&varmap, DType::F32, &dev))?;
-    mamba_init(&varmap, cfg, opts.seed)?;
+    match &opts.init {
+        Some(stem) => varmap.load(crate::checkpoint::paths(stem).0).map_err(|e| NetError::Weights { path: stem.display().to_string(), reason: e.to_string() })?,
+        None => mamba_init(&varmap, cfg, opts.seed)?,
+    }
     let vars = varmap.all_vars();
     let params = param_count(&varmap);
     let mut opt = AdamW::new(vars.clone(), ParamsAdamW { lr: opts.lr, weight_decay: opts.weight_decay, ..Default::default() })?;
     let mut rng = fafp_core::rng::Rng::new(opts.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();
-    let steps_per_epoch = train.len().div_ceil(opts.batch);
+    let steps_per_epoch = train.len().div_ceil(opts.batch).min(opts.epoch_steps.max(1));
+    let total_steps = (steps_per_epoch * opts.epochs).min(opts.max_steps.unwrap_or(usize::MAX)).max(1);
+    let lr_at = |step: usize| -> f64 {
+        if step < opts.warmup {
+            return opts.lr * (step + 1) as f64 / opts.warmup as f64;
+        }
+        let f = (step - opts.warmup) as f64 / (total_steps.saturating_sub(opts.warmup)).max(1) as f64;
+        opts.lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * f.min(1.0)).cos()))
+    };
     on(TrainEvent::Start { steps_per_epoch, epochs: opts.epochs });
+    // A cursor through a permutation of the records, reshuffled at the end of each pass.
+    let mut cursor = order.len();
     let mut report = TrainReport { params, train_records: train.len(), val_records: val.len(), epochs: vec![], best_epoch: 0, wall_seconds: 0.0, steps: 0, batch: opts.batch, threads: candle_core::utils::get_num_threads() };
     let mut best = f64::INFINITY;
     let mut stop = false;
     for epoch in 1..=opts.epochs {
-        for i in (1..order.len()).rev() {
-            order.swap(i, rng.below(i + 1));
-        }
         let (mut sum, mut n) = (0.0, 0usize);
-        for (s, idx) in order.chunks(opts.batch).enumerate() {
-            if t0.elapsed().as_secs_f64() > opts.max_seconds || opts.max_steps.is_some_and(|m| report.steps >= m) {
+        for s in 0..steps_per_epoch {
+            if t0.elapsed().as_secs_f64() > opts.max_seconds || report.steps >= total_steps {
                 stop = true;
                 break;
             }
+            if cursor + opts.batch > order.len() {
+                for i in (1..order.len()).rev() {
+                    order.swap(i, rng.below(i + 1));
+                }
+                cursor = 0;
+            }
+            let idx = &order[cursor..(cursor + opts.batch).min(order.len())];
+            cursor += opts.batch;
+            opt.set_learning_rate(lr_at(report.steps));
             let items: Vec<&Prepared> = idx.iter().map(|&i| &train[i]).collect();
             let (loss, ..) = batch_loss(&net, &items, cfg, &stats, opts, &dev)?;
             let lv = loss.to_scalar::<f32>()? as f64;
@@ -241,7 +280,7 @@ pub fn train(cfg: &Config, train: &[Prepared], val: &[Prepared], opts: &TrainOpt
         if is_best {
             best = log.val.ade;
             report.best_epoch = epoch;
-            let training = serde_json::json!({ "best_epoch": epoch, "val": &log.val, "params": params, "train_records": train.len(), "val_records": val.len(), "seconds": log.seconds, "options": format!("{opts:?}") });
+            let training = serde_json::json!({ "best_epoch": epoch, "val": &log.val, "params": params, "train_records": train.len(), "val_records": val.len(), "seconds": log.seconds, "steps": report.steps, "provenance": &opts.provenance, "options": format!("{:?}", TrainOptions { provenance: serde_json::Value::Null, ..opts.clone() }) });
             save(&varmap, &Meta { schema: META_SCHEMA.into(), config: cfg.clone(), stats: stats.clone(), training: Some(training) }, out_stem)?;
         }
         on(TrainEvent::Epoch(&log));

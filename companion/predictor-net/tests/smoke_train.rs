@@ -12,7 +12,7 @@ fn a_few_steps_lower_the_loss() {
     let tr = prepare_all(&synthetic::samples(64, 2, cfg.history, cfg.horizon, cfg.dt), &cfg).unwrap();
     let va = prepare_all(&synthetic::samples(16, 3, cfg.history, cfg.horizon, cfg.dt), &cfg).unwrap();
     let stem = common::tmp("smoke").join("p");
-    let opts = TrainOptions { epochs: 6, batch: 16, lr: 3e-3, ..Default::default() };
+    let opts = TrainOptions { epochs: 6, epoch_steps: 4, batch: 16, lr: 3e-3, ..Default::default() };
     let mut losses = vec![];
     let rep = train(&cfg, &tr, &va, &opts, &stem, &mut |e| {
         if let TrainEvent::Step { loss, .. } = e {
@@ -33,4 +33,16 @@ fn a_few_steps_lower_the_loss() {
     let f = p.predict(&PredictorInput { target_history: &s.history, obstacles: &s.obstacles, uav: UavState::default(), dt: cfg.dt, horizon: cfg.horizon, k: cfg.k }).unwrap();
     assert!(f.is_finite());
     assert_eq!((f.hypotheses.len(), f.hypotheses[0].len()), (cfg.k, cfg.horizon));
+    // The fast inference path computes what the candle network computes.
+    for s in &synthetic::samples(4, 11, cfg.history, cfg.horizon, cfg.dt) {
+        let (canon, feats) = fafp_predictor_net::features::extract(&s.history, &s.obstacles, &s.uav_vel, &s.uav_acc, cfg.history, cfg.dt, cfg.max_points).unwrap();
+        let (fa, la) = p.forward_candle(&canon, &feats).unwrap();
+        let (fb, lb) = p.forward_fast(&canon, &feats);
+        for (x, y) in la.iter().zip(&lb) {
+            assert!((x - y).abs() < 1e-3, "logit {x} vs {y}");
+        }
+        for (x, y) in fa.iter().flatten().flatten().zip(fb.iter().flatten().flatten()) {
+            assert!((x - y).abs() < 1e-3 * (1.0 + x.abs()), "future {x} vs {y}");
+        }
+    }
 }

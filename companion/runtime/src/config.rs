@@ -10,6 +10,10 @@ pub struct CompanionConfig {
     /// Planner name (`future-mpc`, `direct-chase`, …; any name the app registry knows).
     #[serde(default = "d_planner")]
     pub planner: String,
+    /// Target predictor every replan conditions on: `learned` (the Mamba predictor, weights checked
+    /// at start) or `constant-velocity`.
+    #[serde(default = "d_predictor")]
+    pub predictor: String,
     /// Vehicle home (PX4 local-NED origin) in the scene ENU frame, metres.
     #[serde(default)]
     pub home_enu: [f32; 3],
@@ -342,6 +346,7 @@ pub struct LogCfg {
 }
 
 fn d_planner() -> String { "ours".into() }
+fn d_predictor() -> String { "learned".into() }
 fn d_mav_url() -> String { "udpin:0.0.0.0:14540".into() }
 fn d_sysid() -> u8 { 1 }
 fn d_compid() -> u8 { 191 }
@@ -404,6 +409,7 @@ pub struct Overrides {
     pub home_enu: Option<[f32; 3]>,
     pub log_path: Option<String>,
     pub planner: Option<String>,
+    pub predictor: Option<String>,
     /// `Some(true)`: arm the vehicle ourselves (`--arm`).
     pub arm: Option<bool>,
 }
@@ -425,6 +431,7 @@ impl CompanionConfig {
         if let Some(v) = o.home_enu { self.home_enu = v; }
         if let Some(v) = o.log_path { self.log.path = v; }
         if let Some(v) = o.planner { self.planner = v; }
+        if let Some(v) = o.predictor { self.predictor = v; }
         if let Some(v) = o.arm { self.offboard.arm = v; }
         self.validate()?;
         Ok(self)

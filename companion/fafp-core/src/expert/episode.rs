@@ -187,17 +187,15 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     out
 }
 
-/// DAgger records: the states a `driver` planner visits (run exactly as `run_episode` runs it,
-/// collisions included), each labelled by every expert in `kinds`. Labels teach the learner to
-/// recover from the states its own errors lead to, which the expert's rollout never visits.
-pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kinds: &[PlannerKind], cfg: &ExpertConfig, clock: &dyn Clock, driver: &mut dyn Planner, predictor: &dyn Predictor) -> Vec<ExpertRecord> {
+/// Run `driver` exactly as `run_episode` runs it (collisions included, a failed replan continues
+/// the previous plan) and hand every replan's state to `on_state(replan, uav, obs, i_now)` before
+/// the driver plans from it.
+pub fn drive(ctx: &EpisodeContext, mission: &Mission, driver: &mut dyn Planner, predictor: &dyn Predictor, mut on_state: impl FnMut(usize, &UavState, &Observation, usize)) {
     let r = &mission.rollout;
     let (mut uav, mut yaw) = start_state(ctx);
-    let mut planners: Vec<_> = kinds.iter().map(|k| k.make()).collect();
     driver.reset();
     let mut fallback: Vec<Vec3> = vec![];
     let mut sensor = Sensor::new(mission);
-    let mut out = Vec::with_capacity(r.max_replans * kinds.len());
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
@@ -205,9 +203,7 @@ pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
         let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let obs = observe(mission, &uav, yaw, &history_world, cloud);
         yaw = obs.frame.yaw;
-        for (k, p) in kinds.iter().zip(planners.iter_mut()) {
-            out.push(label_state(ctx, mission, scene_id, *k, p.as_mut(), cfg, clock, replan, &uav, &obs, i_now).0);
-        }
+        on_state(replan, &uav, &obs, i_now);
         let world = match predict_and_plan(mission, &obs, driver, predictor, replan, 0.0) {
             Ok(p) => p.iter().map(|q| obs.frame.point_to_world(q)).collect(),
             Err(_) => continue_plan(&fallback, &uav, r.k_exec, r.horizon),
@@ -215,6 +211,42 @@ pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
         execute(ctx, mission, &mut uav, &world);
         fallback = world;
     }
+}
+
+/// DAgger records: the states a `driver` planner visits (see [`drive`]), each labelled by every
+/// expert in `kinds`. Labels teach the learner to recover from the states its own errors lead to,
+/// which the expert's rollout never visits.
+#[allow(clippy::too_many_arguments)]
+pub fn driven_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kinds: &[PlannerKind], cfg: &ExpertConfig, clock: &dyn Clock, driver: &mut dyn Planner, predictor: &dyn Predictor) -> Vec<ExpertRecord> {
+    let mut planners: Vec<_> = kinds.iter().map(|k| k.make()).collect();
+    let mut out = Vec::with_capacity(mission.rollout.max_replans * kinds.len());
+    drive(ctx, mission, driver, predictor, |replan, uav, obs, i_now| {
+        for (k, p) in kinds.iter().zip(planners.iter_mut()) {
+            out.push(label_state(ctx, mission, scene_id, *k, p.as_mut(), cfg, clock, replan, uav, obs, i_now).0);
+        }
+    });
+    out
+}
+
+/// One state of the target as the UAV observes it, with the target's true future: a predictor's
+/// training sample. Vectors are in the observation's ego frame.
+#[derive(Clone, Debug)]
+pub struct TargetObservation {
+    pub replan: usize,
+    pub obs: Observation,
+    /// Ground-truth target positions at steps 1..H.
+    pub future: Vec<Vec3>,
+}
+
+/// The target states a `driver`-flown UAV observes (see [`drive`]), with their true futures.
+pub fn target_observations(ctx: &EpisodeContext, mission: &Mission, driver: &mut dyn Planner, predictor: &dyn Predictor) -> Vec<TargetObservation> {
+    let r = &mission.rollout;
+    let track = &ctx.scene.target;
+    let mut out = Vec::with_capacity(r.max_replans);
+    drive(ctx, mission, driver, predictor, |replan, _, obs, i_now| {
+        let future = (1..=r.horizon).map(|k| obs.frame.point_to_ego(&track.pos(i_now + k))).collect();
+        out.push(TargetObservation { replan, obs: obs.clone(), future });
+    });
     out
 }
 
@@ -275,5 +307,14 @@ mod tests {
         assert_eq!(own[0].frame, a[0].frame, "first state is the scene start");
         assert_ne!(own[2].frame, a[4].frame, "later states are the driver's");
         assert_eq!(a, run());
+        // The predictor's samples are the same states with the target's true future.
+        let mut driver = crate::planners::make("direct-chase").unwrap();
+        let obs = target_observations(&ctx, &m, driver.as_mut(), &predictor);
+        assert_eq!(obs.len(), 4);
+        for (o, rec) in obs.iter().zip(a.iter().step_by(kinds.len())) {
+            assert_eq!(o.obs.frame.origin, Vec3::from(rec.frame.origin));
+            assert_eq!(o.future.len(), 64);
+            assert!((o.future[0] - Vec3::from(rec.target_future[0])).norm() < 1e-5);
+        }
     }
 }
