@@ -20,7 +20,7 @@ use std::time::Instant;
 #[derive(Args)]
 pub struct TrainPredictorArgs {
     /// Training scenes in the pool (split 80/10/10 by scene; ~25 samples each).
-    #[arg(long, default_value_t = 3000)]
+    #[arg(long, default_value_t = 2000)]
     pub scenes: usize,
     /// Target tracks file stem: reused when it holds this pool (same scenes, driver, missions),
     /// else made and written there. Empty: always make them.
@@ -189,9 +189,9 @@ RMS) and K confidence logits; outputs are rotated back to the UAV ego frame, mos
 normalisation statistics are stored in `weights/predictor.json` beside `weights/predictor.safetensors`; loading checks \
 every tensor's name, shape, dtype and finiteness.\n\n\
 **Objective**: relaxed winner-takes-all (weight 0.95 on the min-ADE hypothesis, 0.05 shared by the others) on ADE in \
-metres + 0.5 × cross-entropy of the logits toward the winner; AdamW lr 2e-4, wd 1e-4, global grad-norm clip 1.0, \
-batch 32, 15 epochs nominal bounded by `--minutes`; validation each epoch; the checkpoint kept is the best validation \
-top-1 (most confident hypothesis) ADE.\n\n\
+metres + {ce} × cross-entropy of the logits toward the winner; AdamW peak lr {lr} (warm-up 100 steps, cosine decay to \
+5 %), wd 1e-4, global grad-norm clip 1.0, batch {batch}, {steps} steps; validation every {every} steps; the checkpoint \
+kept is the best validation top-1 (most confident hypothesis) ADE.\n\n\
 **Data** (`companion/app/src/target_tracks.rs`): the ID missions of benchmark v2 at the training episode seed, {scenes} \
 scenes split 80/10/10 by scene id; in each, a UAV flown by `{driver}` (constant-velocity futures) observes the target at \
 every replan as a planner does (16-sample history, forward lidar points, UAV state); each observation with the \
@@ -206,7 +206,7 @@ constant-velocity rows are `fafp_core::predictor::ConstantVelocityPredictor` (CV
 with back-test logits) on the same records. Learned `predict` median latency: {us:.0} µs (one thread, release, incl. \
 feature extraction).\n\n{table}\n\
 Checkpoint training summary (from the weights' JSON): `{training}`\n",
-        scenes = a.scenes, driver = a.driver, threads = a.threads, out = a.out.display(), steps = a.steps, l = cfg.history, mp = cfg.max_points, nl = cfg.n_layers,
+        scenes = a.scenes, driver = a.driver, threads = a.threads, out = a.out.display(), steps = a.steps, ce = a.ce_weight, lr = a.lr, batch = a.batch, every = a.eval_every, l = cfg.history, mp = cfg.max_points, nl = cfg.n_layers,
         d = cfg.d_model, e = cfg.expand, n = cfg.d_state, r = cfg.dt_rank, kc = cfg.d_conv, k = cfg.k, h = cfg.horizon
     )
 }

@@ -5,7 +5,7 @@
 //! plan the second differences were 2.0–5.8 m/s² RMS per flight (peaks near 19), against a vehicle
 //! that lags its velocity setpoint by ≈ 0.3 s. A plan's first segment also need not continue the
 //! vehicle's velocity, so every replan stepped the velocity setpoint. The vehicle drifted 0.3–0.8 m
-//! off each 0.8 s prefix (docs/BENCHMARKS.md, "Session 5").
+//! off each 0.8 s prefix (docs/results/benchmarks_history.md, "Benchmark v1: where contacts come from, and FCITL tracking").
 //!
 //! What: a few gradient steps on the summed squared second differences (acceleration·dt²) of
 //! `[p₋₁, p₀, q₁ … q_H]`. Here p₀ is the fixed start and p₋₁ = p₀ − v₀·dt makes the first segment

@@ -1,6 +1,7 @@
 //! Single-observation inference in plain loops over the checkpoint's weights: the same function as
 //! `PredictorNet::forward` at batch 1 (a test holds them equal), without candle's per-op overhead,
-//! which dominates at this size (≈ 60 small ops per Mamba layer and token).
+//! which dominates at this size (≈ 60 small ops per Mamba layer and token). Every linear layer over
+//! a set of rows (points, tokens) is one `gemm` call. `predict_time` (examples/) measures it.
 use crate::config::Config;
 use crate::error::{NetError, Result};
 use crate::features::{Canon, RawFeatures, CTX_FEATS, POINT_FEATS, TOKEN_FEATS};
@@ -18,16 +19,53 @@ struct Dense {
 
 impl Dense {
     fn apply(&self, x: &[f32], y: &mut Vec<f32>) {
-        y.clear();
-        for o in 0..self.n_out {
-            let row = &self.w[o * self.n_in..(o + 1) * self.n_in];
-            let mut s = self.b.as_ref().map_or(0.0, |b| b[o]);
-            for (w, v) in row.iter().zip(x) {
-                s += w * v;
+        *y = self.rows(x, 1);
+    }
+
+    /// `rows` inputs (row-major, rows × n_in) → rows × n_out: one gemm call for several rows (points,
+    /// tokens), lane-split dot products for a single one.
+    fn rows(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let (k, n) = (self.n_in, self.n_out);
+        assert!(x.len() >= rows * k && self.w.len() == n * k, "dense operand shapes");
+        let mut y = vec![0.0f32; rows * n];
+        if rows < GEMM_MIN_ROWS {
+            for (xr, yr) in x.chunks_exact(k).zip(y.chunks_exact_mut(n)) {
+                for (o, v) in yr.iter_mut().enumerate() {
+                    *v = dot(&self.w[o * k..(o + 1) * k], xr);
+                }
             }
-            y.push(s);
+        } else if rows > 0 {
+            // SAFETY: y is rows × n (row-major), x rows × k (row-major), and Wᵀ is read as k × n from
+            // the [n, k] row-major weight: every index gemm touches lies inside the three buffers
+            // (asserted above), and y is a unique borrow.
+            unsafe {
+                gemm::gemm(rows, n, k, y.as_mut_ptr(), 1, n as isize, false, x.as_ptr(), 1, k as isize, self.w.as_ptr(), k as isize, 1, 1.0, 1.0, false, false, false, gemm::Parallelism::None);
+            }
+        }
+        if let Some(b) = &self.b {
+            for r in y.chunks_exact_mut(n) {
+                r.iter_mut().zip(b).for_each(|(v, c)| *v += c);
+            }
+        }
+        y
+    }
+}
+
+/// Fewer rows than this (one) go through [`dot`] instead of gemm.
+const GEMM_MIN_ROWS: usize = 2;
+
+/// Dot product in 8 independent lanes, so the compiler can vectorise it (a single running sum
+/// cannot be reordered).
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
         }
     }
+    acc.iter().sum::<f32>() + ra.iter().zip(rb).map(|(x, y)| x * y).sum::<f32>()
 }
 
 struct Mixer {
@@ -61,12 +99,32 @@ pub struct FastNet {
     res_scale: Vec<f32>,
 }
 
+fn bm_len_ok(dbc: &[f32], l: usize, w: usize) -> bool {
+    dbc.len() == l * w
+}
+
+/// e^x to ≈ 2e-7 relative error for x in [−87, 88] (clamped outside): Cody–Waite reduction by
+/// ln 2 (rounded with the 1.5·2²³ trick) and a degree-6 Taylor polynomial, no branches or libm, so
+/// loops of it can vectorise; the scan evaluates e^(Δ·A) d_inner × N times per token.
+#[inline(always)]
+fn exp(x: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let t = x * std::f32::consts::LOG2_E + MAGIC;
+    let k = t - MAGIC;
+    let r = x - k * 0.693_145_75 - k * 1.428_606_8e-6;
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // k sits in the low mantissa bits of t; integer ops only (an `as i32` cast would not vectorise).
+    let kb = t.to_bits().wrapping_sub(MAGIC.to_bits());
+    p * f32::from_bits(kb.wrapping_add(127) << 23)
+}
+
 fn silu(x: f32) -> f32 {
-    x / (1.0 + (-x).exp())
+    x / (1.0 + exp(-x))
 }
 
 fn softplus(x: f32) -> f32 {
-    x.max(0.0) + (-x.abs()).exp().ln_1p()
+    x.max(0.0) + exp(-x.abs()).ln_1p()
 }
 
 fn rms_norm(x: &[f32], w: &[f32]) -> Vec<f32> {
@@ -122,47 +180,46 @@ impl FastNet {
         })
     }
 
-    fn mamba(&self, m: &Mixer, x: &[Vec<f32>]) -> Vec<Vec<f32>> {
+    /// x: L × d (row-major) → L × d.
+    fn mamba(&self, m: &Mixer, x: &[f32], l: usize) -> Vec<f32> {
         let (di, n, r, kc) = (self.cfg.d_inner(), self.cfg.d_state, self.cfg.dt_rank, self.cfg.d_conv);
-        let l = x.len();
-        let mut buf = vec![];
-        let xz: Vec<Vec<f32>> = x.iter().map(|v| {
-            m.in_proj.apply(v, &mut buf);
-            buf.clone()
-        }).collect();
-        let mut h = vec![0.0f32; di * n];
-        let mut out = Vec::with_capacity(l);
-        let (mut dbc, mut delta, mut y) = (vec![], vec![], vec![]);
+        let xz = m.in_proj.rows(x, l); // L × 2di: x then z
+        // Depthwise causal convolution (zero padding before the first token), SiLU.
+        let mut u = vec![0.0f32; l * di];
         for t in 0..l {
-            // Depthwise causal convolution (zero padding before the first token), SiLU.
-            let u: Vec<f32> = (0..di).map(|c| {
+            for c in 0..di {
                 let mut s = m.conv_b[c];
                 for k in 0..kc {
                     let src = t as isize + k as isize - (kc as isize - 1);
                     if src >= 0 {
-                        s += m.conv_w[k * di + c] * xz[src as usize][c];
+                        s += m.conv_w[k * di + c] * xz[src as usize * 2 * di + c];
                     }
                 }
-                silu(s)
-            }).collect();
-            m.x_proj.apply(&u, &mut dbc);
-            m.dt_proj.apply(&dbc[..r], &mut delta);
-            let (bm, cm) = (&dbc[r..r + n], &dbc[r + n..r + 2 * n]);
-            let mut yt = vec![0.0f32; di];
-            for c in 0..di {
-                let d = softplus(delta[c]);
-                let mut s = 0.0;
-                for j in 0..n {
-                    let hv = &mut h[c * n + j];
-                    *hv = (d * m.a[c * n + j]).exp() * *hv + d * u[c] * bm[j];
-                    s += *hv * cm[j];
-                }
-                yt[c] = (s + u[c] * m.d_skip[c]) * silu(xz[t][di + c]);
+                u[t * di + c] = silu(s);
             }
-            m.out_proj.apply(&yt, &mut y);
-            out.push(y.clone());
         }
-        out
+        let dbc = m.x_proj.rows(&u, l); // L × (r + 2n)
+        let w = r + 2 * n;
+        let dr: Vec<f32> = (0..l).flat_map(|t| dbc[t * w..t * w + r].to_vec()).collect();
+        let delta = m.dt_proj.rows(&dr, l); // L × di
+        let mut h = vec![0.0f32; di * n];
+        let mut y = vec![0.0f32; l * di];
+        debug_assert!(m.a.len() == di * n && bm_len_ok(&dbc, l, w));
+        for t in 0..l {
+            let (bm, cm) = (&dbc[t * w + r..t * w + r + n], &dbc[t * w + r + n..t * w + w]);
+            for c in 0..di {
+                let d = softplus(delta[t * di + c]);
+                let uc = u[t * di + c];
+                let (hc, ac) = (&mut h[c * n..(c + 1) * n], &m.a[c * n..(c + 1) * n]);
+                let du = d * uc;
+                for j in 0..n {
+                    hc[j] = exp(d * ac[j]) * hc[j] + du * bm[j];
+                }
+                let s: f32 = hc.iter().zip(cm).map(|(a, b)| a * b).sum();
+                y[t * di + c] = (s + uc * m.d_skip[c]) * silu(xz[t * 2 * di + di + c]);
+            }
+        }
+        m.out_proj.rows(&y, l)
     }
 
     /// → (canonical futures [K][H][3], logits [K]).
@@ -173,12 +230,11 @@ impl FastNet {
         let pts = normalise(&f.points, &stats.point_mean, &stats.point_std);
         // PointNet with a max-pool over the real points (post-ReLU features are ≥ 0, as padding is).
         let mut scene = vec![0.0f32; self.pt2.n_out];
-        let (mut a, mut b) = (vec![], vec![]);
-        for p in pts.chunks_exact(POINT_FEATS).take(f.n_points) {
-            self.pt1.apply(p, &mut a);
-            a.iter_mut().for_each(|v| *v = v.max(0.0));
-            self.pt2.apply(&a, &mut b);
-            for (s, v) in scene.iter_mut().zip(&b) {
+        let np = f.n_points.min(pts.len() / POINT_FEATS);
+        let mut a = self.pt1.rows(&pts, np);
+        a.iter_mut().for_each(|v| *v = v.max(0.0));
+        for row in self.pt2.rows(&a, np).chunks_exact(self.pt2.n_out) {
+            for (s, v) in scene.iter_mut().zip(row) {
                 *s = s.max(v.max(0.0));
             }
         }
@@ -189,20 +245,18 @@ impl FastNet {
         a.iter_mut().for_each(|v| *v = silu(*v));
         let mut ctx = vec![];
         self.ctx2.apply(&a, &mut ctx);
-        let mut hs: Vec<Vec<f32>> = tokens.chunks_exact(TOKEN_FEATS).take(l).map(|t| {
-            let mut e = vec![];
-            self.tok.apply(t, &mut e);
-            e.iter_mut().zip(&ctx).for_each(|(v, c)| *v += c);
-            e
-        }).collect();
-        for layer in &self.layers {
-            let normed: Vec<Vec<f32>> = hs.iter().map(|v| rms_norm(v, &layer.norm)).collect();
-            let mixed = self.mamba(&layer.mixer, &normed);
-            for (h, m) in hs.iter_mut().zip(mixed) {
-                h.iter_mut().zip(m).for_each(|(v, d)| *v += d);
-            }
+        let d = self.cfg.d_model;
+        debug_assert_eq!(tokens.len(), l * TOKEN_FEATS);
+        let mut hs = self.tok.rows(&tokens, l); // L × d
+        for row in hs.chunks_exact_mut(d) {
+            row.iter_mut().zip(&ctx).for_each(|(v, c)| *v += c);
         }
-        let mut last = rms_norm(&hs[l - 1], &self.norm_f);
+        for layer in &self.layers {
+            let normed: Vec<f32> = hs.chunks_exact(d).flat_map(|v| rms_norm(v, &layer.norm)).collect();
+            let mixed = self.mamba(&layer.mixer, &normed, l);
+            hs.iter_mut().zip(mixed).for_each(|(v, m)| *v += m);
+        }
+        let mut last = rms_norm(&hs[(l - 1) * d..l * d], &self.norm_f);
         last.extend_from_slice(&ctx);
         self.head1.apply(&last, &mut a);
         a.iter_mut().for_each(|v| *v = silu(*v));
@@ -218,5 +272,17 @@ impl FastNet {
             }).collect())
             .collect();
         (fut, logits)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn exp_matches_libm() {
+        for i in -2000..=2000 {
+            let x = i as f32 * 0.04;
+            let (a, b) = (super::exp(x), x.exp());
+            assert!(((a - b) / b).abs() < 1e-6, "exp({x}) = {a}, libm {b}");
+        }
     }
 }

@@ -12,7 +12,7 @@
 //! - [`Geometry::Capsules`] (default in sessions 4–7): the same pieces, each covered by the tighter of
 //!   its cylinder and a capsule along its principal axis, so a wall tile is as thick as the wall's
 //!   samples. With the session-8 network the covering cylinders track better at no contact cost on
-//!   episode seed 7 (docs/BENCHMARKS.md, "Session 8"): the extra 0.35 m off a wall face keeps plans
+//!   episode seed 7 (docs/results/benchmarks_history.md, "Benchmark v1: the compact network retrained from scratch on DAgger round 2"): the extra 0.35 m off a wall face keeps plans
 //!   away from wall ends.
 use crate::planners::cylinder_fit::{fit_capsules, fit_cylinders, Capsule, Cylinder};
 use crate::Vec3;

@@ -3,7 +3,7 @@
 //! RSEPSS moves waypoints a few times per sampling step. When the network's candidate leaps 1.3 m or
 //! more between two waypoints, the repaired waypoints can sit on both sides of a thin wall, or of a
 //! wall end, each 0.4–0.5 m clear, with the chord between them through it; no outward move of the
-//! points undoes a crossing (docs/BENCHMARKS.md, "Session 7"). The guard walks the prefix's
+//! points undoes a crossing (docs/results/benchmarks_history.md, "Benchmark v1: the executable-prefix guard, and the paper suite with it"). The guard walks the prefix's
 //! segments from the UAV position and checks each chord against the obstacle model: no sample may
 //! come closer than `d_guard` (or than the segment's own start, when the UAV already is closer).
 //! At the first chord that does:

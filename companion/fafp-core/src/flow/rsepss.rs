@@ -20,8 +20,9 @@
 //! (what `ours` runs): `segments` scores a point with the segment that reaches it, `spread` bends
 //! the neighbours with a moved point, `pair` lifts a segment by moving both of its endpoints. All
 //! keep step 4's monotonicity. `guard` is not part of the repair: the sampler runs
-//! [`super::prefix_guard`] once on the final trajectory. See docs/BENCHMARKS.md, "Session 5" and
-//! "Session 7".
+//! [`super::prefix_guard`] on the final trajectory, and with `guard_every_step` (as `ours` does) on
+//! every step's repaired candidate too. See docs/results/benchmarks_history.md,
+//! "Benchmark v1: where contacts come from, and FCITL tracking" and "Benchmark v1: the executable-prefix guard, and the paper suite with it".
 use super::clearance::{chord_samples, Clearance, Points};
 use crate::error::{CoreError, Result};
 use crate::Vec3;
@@ -41,7 +42,7 @@ pub struct RsepssConfig {
     /// previous point (the anchor for the first), sampled ≤ `SEGMENT_STEP` apart; a point is then
     /// moved along the outward direction at the segment's worst sample. Our extension (the paper
     /// scores points only): at 7 m/s a 0.2 s step is 1.4 m, and chords between clear waypoints cut
-    /// wall ends (`bench --contacts`, docs/BENCHMARKS.md "Session 5"). False = the paper's points.
+    /// wall ends (`bench --contacts`, docs/results/benchmarks_history.md, "Benchmark v1: where contacts come from, and FCITL tracking"). False = the paper's points.
     pub segments: bool,
     /// When a point moves by Δ, also move its prefix neighbours j ± 1 by Δ/2 and j ± 2 by Δ/4 (each
     /// kept only if its own clearance does not drop), so a repaired prefix bends instead of jumping.
@@ -89,7 +90,7 @@ impl RsepssConfig {
     /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring, neighbour spreading, paired
     /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`], turning stopped
     /// segments and embedded in every sampling step. Each extension was chosen on episode seed 7, not the benchmark's 123
-    /// (docs/BENCHMARKS.md, "Session 5", "Session 7" and "Session 9").
+    /// (docs/results/benchmarks_history.md, "Benchmark v1: where contacts come from, and FCITL tracking", "Benchmark v1: the executable-prefix guard, and the paper suite with it" and "Benchmark v1: a prefix guard that turns round, and a faster suite (the shipped `ours`)").
     pub fn fafp() -> Self {
         RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, guard_every_step: true, ..Self::segments_spread() }
     }

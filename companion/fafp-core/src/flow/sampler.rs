@@ -75,7 +75,7 @@ pub struct SamplerConfig {
 /// SafeFlow / SafeFlowMatcher adaptations). The paper fixes the noise seed but not the noise
 /// distribution's scale; 0.25 was chosen among {1, 0.5, 0.25} on episode seed 7 (never the
 /// benchmark's 123) as the value with the fewest `ours` contact episodes, ID + OOD
-/// (docs/BENCHMARKS.md, "Session 6: sampler temperature").
+/// (docs/results/benchmarks_history.md, "Benchmark v1: sampler temperature, and the paper suite at S = 0.25").
 pub const NOISE_SCALE: f32 = 0.25;
 /// The textbook N(0, I) temperature, kept where reproducing earlier artefacts needs it (the DAgger
 /// round behind the shipped weights drove the learner at this temperature).
