@@ -99,10 +99,6 @@ pub struct FastNet {
     res_scale: Vec<f32>,
 }
 
-fn bm_len_ok(dbc: &[f32], l: usize, w: usize) -> bool {
-    dbc.len() == l * w
-}
-
 /// e^x to ≈ 2e-7 relative error for x in [−87, 88] (clamped outside): Cody–Waite reduction by
 /// ln 2 (rounded with the 1.5·2²³ trick) and a degree-6 Taylor polynomial, no branches or libm, so
 /// loops of it can vectorise; the scan evaluates e^(Δ·A) d_inner × N times per token.
@@ -204,7 +200,7 @@ impl FastNet {
         let delta = m.dt_proj.rows(&dr, l); // L × di
         let mut h = vec![0.0f32; di * n];
         let mut y = vec![0.0f32; l * di];
-        debug_assert!(m.a.len() == di * n && bm_len_ok(&dbc, l, w));
+        debug_assert!(m.a.len() == di * n && dbc.len() == l * w);
         for t in 0..l {
             let (bm, cm) = (&dbc[t * w + r..t * w + r + n], &dbc[t * w + r + n..t * w + w]);
             for c in 0..di {
