@@ -13,7 +13,7 @@ calibration.json, calibration.md (table) and calibration.png (per flight, PX4 be
 
 A trace is a plain dict (JSON-serialisable): `sp_t, sp_pos, sp_vel, sp_acc, sp_yaw` (NED) and
 `veh_t, veh_pos, veh_vel` (PX4's estimate, NED) and `replans` (plan start times), times in seconds
-from the start of following.
+of PX4's own clock from the start of following, and `realtime_factor` (PX4 seconds per wall second).
 """
 
 from __future__ import annotations
@@ -57,19 +57,34 @@ def load_flight(path) -> dict:
                 if d.get("event") == "phase":
                     phases.setdefault(d["to"], d["stamp"])
             else:
-                veh.append((d["stamp"], d["x"], d["y"], d["z"], d["vx"], d["vy"], d["vz"]))
+                veh.append((d["stamp"], d["x"], d["y"], d["z"], d["vx"], d["vy"], d["vz"], d.get("time_boot_ms")))
     if "follow" not in phases:
         raise ValueError(f"{path}: the flight never reached the follow phase")
     t0 = phases["follow"]
     t1 = phases.get("stopping", math.inf)
     sp = np.array([s for s in sp if t0 <= s[0] <= t1])
-    veh = np.array([v for v in veh if t0 - 0.5 <= v[0] <= t1])
+    veh = [v for v in veh if t0 - 0.5 <= v[0] <= t1]
     if len(sp) < 10 or len(veh) < 10:
         raise ValueError(f"{path}: too few setpoints ({len(sp)}) or positions ({len(veh)}) while following")
-    return {"name": Path(path).name.split(".")[0], "sp_t": (sp[:, 0] - t0).tolist(), "sp_pos": sp[:, 1:4].tolist(),
+    # PX4 flies in its own clock. SITL on a busy machine runs slower than the wall clock, and the
+    # stream, stamped on the wall, then reaches PX4 faster than its velocities say. Every time is put
+    # on PX4's clock (time_boot_ms against the stamps), so the comparison measures control, not CPU.
+    wall = np.array([v[0] for v in veh])
+    boot = np.array([np.nan if v[7] is None else v[7] * 1e-3 for v in veh])
+    known = np.isfinite(boot)
+    rtf = None
+    if known.sum() >= 2 and np.ptp(wall[known]) > 0:
+        w, b = wall[known], boot[known]
+        rtf = float((b[-1] - b[0]) / (w[-1] - w[0]))
+        clock = lambda t: np.interp(np.asarray(t, dtype=float), w, b) + (np.asarray(t, dtype=float) - np.clip(t, w[0], w[-1])) * rtf
+    else:
+        clock = lambda t: np.asarray(t, dtype=float)
+    veh = np.array([v[:7] for v in veh])
+    c0 = float(clock(t0))
+    return {"name": Path(path).name.split(".")[0], "sp_t": (clock(sp[:, 0]) - c0).tolist(), "sp_pos": sp[:, 1:4].tolist(),
             "sp_vel": sp[:, 4:7].tolist(), "sp_acc": sp[:, 7:10].tolist(), "sp_yaw": sp[:, 10].tolist(),
-            "veh_t": (veh[:, 0] - t0).tolist(), "veh_pos": veh[:, 1:4].tolist(), "veh_vel": veh[:, 4:7].tolist(),
-            "replans": [t - t0 for t in plans if t0 <= t <= t1]}
+            "veh_t": (clock(veh[:, 0]) - c0).tolist(), "veh_pos": veh[:, 1:4].tolist(), "veh_vel": veh[:, 4:7].tolist(),
+            "replans": [float(clock(t)) - c0 for t in plans if t0 <= t <= t1], "realtime_factor": rtf}
 
 
 def replay(trace: dict, params: Params | None = None, record_hz: float = 50.0) -> dict:
@@ -144,29 +159,36 @@ def report(rows: list[dict], out: Path, command: str) -> dict:
         ok = np.isfinite(px4) & np.isfinite(emu)
         summary[k] = {"px4_mean": float(px4[ok].mean()), "emulator_mean": float(emu[ok].mean()),
                       "ratio_of_means": float(emu[ok].mean() / px4[ok].mean()) if px4[ok].mean() else float("nan")}
-    doc = {"command": command, "flights": [{k: r[k] for k in ("name", "px4", "emulator")} for r in rows],
+    doc = {"command": command, "clock": "px4",
+           "flights": [{**{k: r[k] for k in ("name", "px4", "emulator")},
+                        "px4_realtime_factor": r.get("trace", {}).get("realtime_factor")} for r in rows],
            "summary": summary}
     (out / "calibration.json").write_text(json.dumps(doc, indent=2))
     lines = [f"Emulator vs real PX4 on the same setpoint streams (`{command}`).", "",
              "| flight | ref RMSE PX4 / emu (m) | p95 turn error PX4 / emu (m) | lag PX4 / emu (s) | "
-             "p95 cross-track PX4 / emu (m) | speed ratio PX4 / emu |", "|---|---|---|---|---|---|"]
+             "p95 cross-track PX4 / emu (m) | speed ratio PX4 / emu | PX4 real-time factor |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         p, e = r["px4"], r["emulator"]
         lines.append(f"| {r['name']} | {p['reference_rmse_m']:.2f} / {e['reference_rmse_m']:.2f} | "
                      f"{p['p95_turn_error_m']:.2f} / {e['p95_turn_error_m']:.2f} | {p['lag_s']:.2f} / {e['lag_s']:.2f} | "
                      f"{p['p95_cross_track_m']:.2f} / {e['p95_cross_track_m']:.2f} | "
-                     f"{p['speed_ratio']:.2f} / {e['speed_ratio']:.2f} |")
+                     f"{p['speed_ratio']:.2f} / {e['speed_ratio']:.2f} | {_rtf(r)} |")
     s = summary
     lines.append(f"| **mean** | {s['reference_rmse_m']['px4_mean']:.2f} / {s['reference_rmse_m']['emulator_mean']:.2f} | "
                  f"{s['p95_turn_error_m']['px4_mean']:.2f} / {s['p95_turn_error_m']['emulator_mean']:.2f} | "
                  f"{s['lag_s']['px4_mean']:.2f} / {s['lag_s']['emulator_mean']:.2f} | "
                  f"{s['p95_cross_track_m']['px4_mean']:.2f} / {s['p95_cross_track_m']['emulator_mean']:.2f} | "
-                 f"{s['speed_ratio']['px4_mean']:.2f} / {s['speed_ratio']['emulator_mean']:.2f} |")
+                 f"{s['speed_ratio']['px4_mean']:.2f} / {s['speed_ratio']['emulator_mean']:.2f} | |")
     lines += ["", "Emulator / PX4 ratio of the means: " + ", ".join(
         f"{k} {v['ratio_of_means']:.2f}" for k, v in summary.items())]
     (out / "calibration.md").write_text("\n".join(lines) + "\n")
     _plot(rows, out / "calibration.png")
     return doc
+
+
+def _rtf(row: dict) -> str:
+    r = row.get("trace", {}).get("realtime_factor")
+    return "—" if r is None else f"{r:.2f}"
 
 
 def _plot(rows, path: Path) -> None:

@@ -17,6 +17,7 @@ import shlex
 import signal
 import socket
 import subprocess
+import sys
 import time
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -35,6 +36,19 @@ SCENE_CMD = "{companion} scene --mission {mission} --episode {episode} --out {sc
 COMPANION_CMD = ("{companion} run --arm --scene {scene} --mavlink {companion_mavlink} "
                  "--zenoh-connect {zenoh_endpoint} --prefix {prefix} --out {out}")
 
+
+
+# Below this real-time factor a run is flagged (result.json "warnings", the sweep's table).
+RTF_WARN = 0.95
+
+
+def realtime_factor(samples, t_start: float, t_end: float) -> float | None:
+    """Simulated seconds per wall second over [t_start, t_end] from samples carrying both clocks
+    (`stamp` wall, `sim_t` the flight stack's); None with fewer than two samples in the window."""
+    win = [t for t in samples if t_start <= t.stamp <= t_end and t.sim_t is not None]
+    if len(win) < 2 or win[-1].stamp - win[0].stamp <= 0:
+        return None
+    return float((win[-1].sim_t - win[0].sim_t) / (win[-1].stamp - win[0].stamp))
 
 class RunError(RuntimeError):
     pass
@@ -378,6 +392,16 @@ class Runner:
             m = compute_metrics(scene, stamps - zero, pos, sp_stamps - zero if len(sp_stamps) else [], sp_pos,
                                 est_t=est_t, est_p=est_p)
             result["metrics"] = m
+            # The flight stack's clock against the wall clock over the episode (PX4's own boot time, or
+            # the emulator's step clock): below 1 the simulated vehicle lives in slow motion while the
+            # target and the companion run in real time, so it falls behind for want of CPU, not control.
+            rtf = realtime_factor(self.estimate or self.truth, zero, zero + scene.duration)
+            result["realtime_factor"] = rtf
+            if rtf is not None and rtf < RTF_WARN:
+                msg = (f"the flight stack ran at {rtf:.2f}x real time (below {RTF_WARN}): its vehicle fell "
+                       f"behind for want of CPU; fly fewer runs at a time")
+                result.setdefault("warnings", []).append(msg)
+                print(f"sitl_harness: warning: {msg}", file=sys.stderr)
         else:
             result["metrics"] = None
         if self.truth:

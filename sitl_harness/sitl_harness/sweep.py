@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .runner import RTF_WARN
+
 MISSIONS = {"ID": "mission_configs/fcitl_id_forest_medium.toml", "OOD": "mission_configs/fcitl_ood_combined_wall.toml"}
 # (key in result metrics, column title); CR here is the per-run hard-collision indicator, as the paper's PX4 table.
 METRICS = [("reference_rmse_m", "Ref. RMSE"), ("target_rmse_m", "Target RMSE"), ("cr", "CR"), ("stt@8", "STT@8"), ("str@8", "STR@8")]
@@ -111,6 +113,9 @@ def aggregate(results: dict[str, list[dict]]) -> dict:
         row["contact_runs"] = sum(1 for r in ok if r["metrics"].get("cr"))
         row["lowest_clearance_m"] = float(min(clear)) if clear else float("nan")
         row["runs_below_half"] = sum(1 for r in ok if (r["metrics"].get("stt@8") or 0.0) < 0.5)
+        rtf = [r["realtime_factor"] for r in ok if r.get("realtime_factor") is not None]
+        row["realtime_factor_min"] = float(min(rtf)) if rtf else None
+        row["runs_below_realtime"] = sum(1 for x in rtf if x < RTF_WARN)
         table[g] = row
     return table
 
@@ -120,10 +125,13 @@ def markdown(table: dict) -> str:
     for g, row in table.items():
         cells = [f"{row[k]['mean']:.2f} ({row[k]['se']:.2f}) [{row[k]['lo']:.2f}, {row[k]['hi']:.2f}]" for k, _ in METRICS]
         lines.append(f"| {g} | {row['runs']} ({row['completed']}) | " + " | ".join(cells) + " |")
-    lines += ["", "| Split | runs with contact | lowest min clearance (m) | runs below STT@8 0.5 |", "|---|---|---|---|"]
+    lines += ["", f"| Split | runs with contact | lowest min clearance (m) | runs below STT@8 0.5 | "
+              f"lowest real-time factor | runs below {RTF_WARN}× real time |", "|---|---|---|---|---|---|"]
     for g, row in table.items():
+        low = row.get("realtime_factor_min")
         lines.append(f"| {g} | {row.get('contact_runs', 0)} | {row.get('lowest_clearance_m', float('nan')):.2f} | "
-                     f"{row.get('runs_below_half', 0)} |")
+                     f"{row.get('runs_below_half', 0)} | {'—' if low is None else f'{low:.2f}'} | "
+                     f"{row.get('runs_below_realtime', 0)} |")
     lines += ["", "Paper (PX4 SITL via Isaac Sim/Pegasus, means):", "",
               "| Split | " + " | ".join(t for _, t in METRICS) + " |", "|---|" + "---|" * len(METRICS)]
     for g, row in PAPER.items():

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import free_port
-from sitl_harness.runner import RunConfig, Runner
+from sitl_harness.runner import RTF_WARN, RunConfig, Runner, realtime_factor
 
 COMPANION = f"{sys.executable} -m sitl_harness.reference_companion"
 
@@ -28,6 +28,8 @@ def test_episode_runs_and_writes_results(tmp_path, fixture_scene_path):
     assert m["complete"] and m["samples"] == 20
     assert m["cr"] == 0.0 and m["stt@8"] == 1.0 and m["str@8"] == 1.0
     assert 0.0 < m["reference_rmse_m"] < 3.0 and 0.5 < m["target_rmse_m"] < 6.0
+    # The emulator steps in real time on loopback, so it is not flagged as slow motion.
+    assert result["realtime_factor"] > RTF_WARN and not result.get("warnings"), result.get("warnings")
     assert result["sensors"]["track"] > 30 and result["sensors"]["lidar"] > 30
     out = cfg.out
     assert json.loads((out / "result.json").read_text())["status"] == "ok"
@@ -98,3 +100,12 @@ def test_silent_companion_times_out_and_is_stopped(tmp_path, fixture_scene_path)
     assert result["status"] == "not_ready"
     assert result["companion"]["stopped_by_harness"] and result["companion"]["exit_code"] is not None
     assert result["final_vehicle"]["armed"] is False
+
+
+def test_realtime_factor_reads_the_flight_stacks_clock_against_the_wall():
+    from types import SimpleNamespace as S
+    # The flight stack's clock advances 8 s in 10 wall seconds: 0.8x, whatever it started at.
+    samples = [S(stamp=100.0 + w, sim_t=5.0 + 0.8 * w) for w in range(0, 21)]
+    assert abs(realtime_factor(samples, 100.0, 110.0) - 0.8) < 1e-9
+    assert realtime_factor(samples, 200.0, 210.0) is None, "no samples in the window"
+    assert realtime_factor(samples[:1], 100.0, 110.0) is None

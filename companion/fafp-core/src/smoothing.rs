@@ -1,5 +1,5 @@
-//! Clearance-preserving smoothing of a plan for a real vehicle (used by `companion run`, not by the
-//! benchmark, which executes plans exactly as the paper does).
+//! Clearance-preserving smoothing of a plan, and its easing in from the velocity being flown, for a
+//! real vehicle (used by `companion run`, not by the benchmark, which executes plans exactly as the paper does).
 //!
 //! Why: the sampled plans are kinematically rough. Over the first 8 segments (dt 0.2 s) of each FCITL
 //! plan the second differences were 2.0–5.8 m/s² RMS per flight (peaks near 19), against a vehicle
@@ -75,6 +75,39 @@ pub fn smooth(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, model: &dyn Clearance,
     pts.split_off(2)
 }
 
+/// Ease a new plan in from the velocity being flown. Its first `steps` waypoints are replaced by a
+/// cubic Hermite curve from the start `p0` moving at `v0` to waypoint `steps` moving at the plan's
+/// own velocity there, so the streamed velocity is continuous at the replan instead of stepping to
+/// the new plan's first segment. A velocity step is what a flight controller turns into tracking
+/// error: PX4 v1.16 SIH saw steps of up to 4 m/s within one 50 ms setpoint at replans, and a
+/// cross-track error p95 of 0.8 m (docs/BENCHMARKS.md, "Flying through real PX4"). The curve is
+/// taken only if every replaced waypoint keeps a clearance of at least min(the plan's own there,
+/// `min_clearance`); otherwise the plan is returned unchanged. `traj` = H waypoints at k·dt
+/// (k = 1..H) after `p0`, the same frame as `model`.
+pub fn ease_in(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, steps: usize, model: &dyn Clearance, min_clearance: f32) -> Vec<Vec3> {
+    let h = traj.len();
+    if steps == 0 || h < steps + 1 || !(dt > 0.0) || !v0.iter().all(|x| x.is_finite()) {
+        return traj.to_vec();
+    }
+    let clear = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    // Waypoint `steps` (index steps − 1) and the plan's central-difference velocity there.
+    let end = traj[steps - 1];
+    let before = if steps >= 2 { traj[steps - 2] } else { p0 };
+    let v_end = (traj[steps] - before) / (2.0 * dt);
+    let t = steps as f32 * dt;
+    let mut out = traj.to_vec();
+    for (k, q) in out.iter_mut().take(steps - 1).enumerate() {
+        let s = (k + 1) as f32 / steps as f32;
+        let (s2, s3) = (s * s, s * s * s);
+        let b = p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + v0 * (t * (s3 - 2.0 * s2 + s)) + end * (3.0 * s2 - 2.0 * s3) + v_end * (t * (s3 - s2));
+        if !b.iter().all(|x| x.is_finite()) || clear(&b) < clear(q).min(min_clearance) {
+            return traj.to_vec();
+        }
+        *q = b;
+    }
+    out
+}
+
 /// Root-mean-square second difference / dt² (m/s²) of `[p₀, traj…]`: how jagged a plan is.
 pub fn rms_acceleration(traj: &[Vec3], p0: Vec3, dt: f32) -> f32 {
     let pts: Vec<Vec3> = std::iter::once(p0).chain(traj.iter().copied()).collect();
@@ -108,6 +141,44 @@ mod tests {
         assert!(s.iter().zip(&t).all(|(a, b)| (a - b).norm() <= cfg.max_shift + 1e-5));
         let off = smooth(&t, Vec3::zeros(), Vec3::zeros(), 0.2, &none, &SmoothConfig::default());
         assert_eq!(off, t, "0 iterations = unchanged");
+    }
+
+    /// Flying +x at 2 m/s; the new plan turns to +y at once from the same start.
+    fn turn() -> (Vec<Vec3>, Vec3) {
+        ((1..=16).map(|k| Vec3::new(0.0, 0.4 * k as f32, 0.0)).collect(), Vec3::new(2.0, 0.0, 0.0))
+    }
+
+    /// Largest change of segment velocity along `[p0, traj…]`, including from `v0` into the first.
+    fn largest_step(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32) -> f32 {
+        let mut v = vec![v0];
+        let pts: Vec<Vec3> = std::iter::once(p0).chain(traj.iter().copied()).collect();
+        v.extend(pts.windows(2).map(|w| (w[1] - w[0]) / dt));
+        v.windows(2).map(|w| (w[1] - w[0]).norm()).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn an_eased_plan_starts_with_the_velocity_being_flown() {
+        let (new, v0) = turn();
+        let none = Points(&[]);
+        let e = ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, 0.6);
+        let (before, after) = (largest_step(&new, Vec3::zeros(), v0, 0.2), largest_step(&e, Vec3::zeros(), v0, 0.2));
+        assert!(after < 0.7 * before, "largest velocity step {before} -> {after} m/s");
+        assert_eq!(&e[2..], &new[2..], "the curve joins the plan at waypoint `steps`");
+        assert_eq!(ease_in(&new, Vec3::zeros(), v0, 0.2, 0, &none, 0.6), new, "0 steps = the plan");
+        let straight: Vec<Vec3> = (1..=16).map(|k| v0 * 0.2 * k as f32).collect();
+        let s = ease_in(&straight, Vec3::zeros(), v0, 0.2, 3, &none, 0.6);
+        assert!(s.iter().zip(&straight).all(|(a, b)| (a - b).norm() < 1e-5), "a plan already continuing v0 is kept");
+    }
+
+    #[test]
+    fn easing_is_refused_where_it_would_cut_toward_an_obstacle() {
+        let (new, v0) = turn();
+        // A post inside the turn: the curve would pass within 0.3 m of it.
+        let model = Cylinders(vec![Cylinder { cx: 0.45, cy: 0.25, r: 0.1, z0: f32::NEG_INFINITY, z1: 10.0 }]);
+        let free = ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &Points(&[]), 0.6);
+        assert!(free.iter().zip(&new).any(|(q, n)| model.nearest(q).unwrap().0 < model.nearest(n).unwrap().0.min(0.6)),
+                "the test's post must block the free curve");
+        assert_eq!(ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &model, 0.6), new);
     }
 
     #[test]

@@ -246,6 +246,12 @@ pub struct PlanningCfg {
     /// Farthest a smoothed waypoint may end from the sampled one (m).
     #[serde(default = "d_smooth_max_shift")]
     pub smooth_max_shift_m: f32,
+    /// Each new plan eases in from the start velocity: its first this-many waypoints (dt 0.2 s each)
+    /// become a cubic Hermite curve from the start state to the plan, so the streamed velocity does not
+    /// step at the replan; refused where a replaced waypoint would lose clearance below the smoothing's
+    /// floor (`fafp_core::smoothing::ease_in`). 0 = stream the plan's own start.
+    #[serde(default = "d_ease_in_steps")]
+    pub ease_in_steps: usize,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -374,6 +380,7 @@ fn d_lead() -> f64 { 0.1 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { 0.8 }
+fn d_ease_in_steps() -> usize { 3 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -496,6 +503,9 @@ impl CompanionConfig {
             return Err(field_err("setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"));
         }
         nonneg("planning.smooth_max_shift_m", self.planning.smooth_max_shift_m as f64)?;
+        if self.planning.ease_in_steps > 16 {
+            return Err(field_err("planning.ease_in_steps", "must be <= 16 (3.2 s)"));
+        }
         if self.planning.smooth_iterations > 1000 {
             return Err(field_err("planning.smooth_iterations", "must be <= 1000"));
         }

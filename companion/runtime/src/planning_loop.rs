@@ -28,6 +28,8 @@ pub struct Planning {
     pub replan_from_plan_within_m: f32,
     /// See `PlanningCfg::smooth_iterations` (`iterations` 0 = off).
     pub smooth: SmoothConfig,
+    /// See `PlanningCfg::ease_in_steps` (0 = off).
+    pub ease_in_steps: usize,
 }
 
 /// The state a replan starts from: the current plan's state at `now` when the vehicle is within
@@ -107,8 +109,9 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         match result {
             Ok(ego) => {
                 drop(rep);
+                let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
+                let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
                 let ego = if p.smooth.iterations > 0 {
-                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
                     smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
                 } else {
                     ego

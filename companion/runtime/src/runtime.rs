@@ -91,6 +91,7 @@ impl Companion {
                 min_clearance: RsepssConfig::default().d_safe + cfg.planning.clearance_margin_m,
                 ..Default::default()
             },
+            ease_in_steps: cfg.planning.ease_in_steps,
         };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));
