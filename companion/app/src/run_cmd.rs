@@ -16,8 +16,9 @@ use std::time::Duration;
 Inputs over Zenoh: <prefix>/target/track (JSON) and <prefix>/lidar/points (foxglove.PointCloud).
 Vehicle over MAVLink 2: HEARTBEAT, LOCAL_POSITION_NED, ATTITUDE in; 1 Hz HEARTBEAT (onboard
 controller, component 191), COMMAND_LONG and 20 Hz SET_POSITION_TARGET_LOCAL_NED out.
-Handshake: wait for the autopilot heartbeat → stream hold setpoints ≥ 1 s → arm → DO_SET_MODE
-OFFBOARD, confirmed from the heartbeat → climb to the mission altitude → follow the plan.
+Handshake: wait for the autopilot heartbeat → stream hold setpoints ≥ 1 s → arm (with --arm or
+[offboard] arm; else wait for the pilot to arm) → DO_SET_MODE OFFBOARD, confirmed from the heartbeat
+→ climb to the following altitude (the mission's, or [flight] without one) → follow the plan.
 Stale target (> 1 s) or lidar (> 0.5 s) → hold. Leaving OFFBOARD is not fought (configurable).
 SIGINT/SIGTERM: hold, optional land, finalise the MCAP log, exit 0; a second signal exits at once.
 Monitoring out: <prefix>/status, <prefix>/setpoint (JSON), <prefix>/plan (foxglove.PosesInFrame).
@@ -30,8 +31,10 @@ pub struct RunArgs {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Mission TOML (rollout: horizon, dt, history, k_exec, R_obs, M; uav: limits, altitude band; target.altitude).
-    /// Optional with --scene: then mission_configs/<scene.mission>.toml (cwd or next to the scene).
-    #[arg(long, required_unless_present = "scene")]
+    /// Benchmark mission TOML whose limits (uav.max_speed, max_accel, altitude_band) and following
+    /// altitude (target.altitude) the flight uses. With --scene: mission_configs/<scene.mission>.toml
+    /// (cwd or next to the scene). Neither: the config's [flight] section (a real vehicle).
+    #[arg(long)]
     mission: Option<PathBuf>,
     /// Scene JSON (`companion scene` output): home_enu defaults to (uav_start.x, uav_start.y, 0) and the
     /// mission to the scene's. Only the start pose and mission name are read — obstacles are never used.
@@ -115,7 +118,6 @@ pub fn run(mut a: RunArgs) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         a.log = Some(out.join("flight.mcap").to_string_lossy().into_owned());
     }
-    let mission_path = a.mission.clone().ok_or_else(|| anyhow!("--mission is required"))?;
     let base = match &a.config {
         Some(p) => CompanionConfig::from_toml(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
             .with_context(|| format!("config {}", p.display()))?,
@@ -135,8 +137,17 @@ pub fn run(mut a: RunArgs) -> Result<()> {
             arm: a.arm.then_some(true),
         })
         .context("command-line overrides")?;
-    let mission_text = std::fs::read_to_string(&mission_path).with_context(|| format!("reading {}", mission_path.display()))?;
-    let mission = Mission::from_toml(&mission_text).with_context(|| format!("mission {}", mission_path.display()))?;
+    let mission = match &a.mission {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))?
+        }
+        // A real vehicle: limits and altitude from the config's [flight], the paper's rollout.
+        None => {
+            let f = &cfg.flight;
+            Mission::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")?
+        }
+    };
     let planner = registry::make_planner(&cfg.planner)?;
     let predictor = registry::make_predictor_named(&cfg.predictor)?;
     eprintln!("companion run: planner {}, predictor {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",

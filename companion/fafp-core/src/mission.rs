@@ -392,6 +392,24 @@ fn count(field: &str, v: usize) -> Result<()> {
 }
 
 impl Mission {
+    /// The mission of a flight without a benchmark scene: the vehicle's limits, the following
+    /// altitude and the paper's rollout constants. Its arena, obstacles and target fields are
+    /// placeholders that flight never reads (obstacles come from the lidar, the target from its track).
+    pub fn for_flight(max_speed: f32, max_accel: f32, altitude_band: [f32; 2], altitude: f32) -> Result<Mission> {
+        let text = format!(
+            "name = \"flight\"\nsplit = \"id\"\nepisodes = 1\n[arena]\nwidth = 30.0\n\
+             [obstacles]\nlayouts = [\"uniform\"]\ndensity = 0.0\nshapes = {{ cylinder = 1.0 }}\n\
+             [target]\nspeed = [1.0, 1.0]\naltitude = {altitude:?}\n\
+             [uav]\nmax_speed = {max_speed:?}\nmax_accel = {max_accel:?}\naltitude_band = [{:?}, {:?}]\n",
+            altitude_band[0], altitude_band[1]
+        );
+        let m = Mission::from_toml(&text)?;
+        if !(m.uav.altitude_band[0] <= altitude && altitude <= m.uav.altitude_band[1]) {
+            return Err(field_err("altitude", format!("{altitude} m is outside the altitude band {altitude_band:?}")));
+        }
+        Ok(m)
+    }
+
     /// Parse and validate a mission from TOML text.
     pub fn from_toml(text: &str) -> Result<Mission> {
         let m: Mission = toml::from_str(text).map_err(|e| CoreError::MissionParse(e.to_string()))?;
@@ -525,6 +543,16 @@ impl Mission {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn a_flight_mission_holds_the_vehicle_limits_and_the_paper_rollout() {
+        let m = Mission::for_flight(3.5, 4.0, [1.0, 5.0], 2.5).unwrap();
+        assert_eq!((m.uav.max_speed, m.uav.max_accel, m.uav.altitude_band, m.target.altitude), (3.5, 4.0, [1.0, 5.0], 2.5));
+        assert_eq!(m.rollout, Rollout::default());
+        let e = Mission::for_flight(3.5, 4.0, [1.0, 5.0], 7.0).unwrap_err().to_string();
+        assert!(e.contains("altitude"), "{e}");
+        assert!(Mission::for_flight(-1.0, 4.0, [1.0, 5.0], 2.5).unwrap_err().to_string().contains("uav.max_speed"));
+    }
 
     /// Smallest valid mission (shared by the core's unit tests).
     pub const MIN: &str = r#"

@@ -24,6 +24,8 @@ pub struct CompanionConfig {
     #[serde(default)]
     pub offboard: OffboardCfg,
     #[serde(default)]
+    pub flight: FlightCfg,
+    #[serde(default)]
     pub planning: PlanningCfg,
     #[serde(default)]
     pub inputs: InputsCfg,
@@ -325,6 +327,30 @@ pub enum YawMode {
     Target,
 }
 
+/// The vehicle's limits and following altitude when `companion run` flies without a benchmark
+/// mission or scene (a real vehicle). With `--mission` / `--scene` the mission's values apply.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlightCfg {
+    /// Speed and acceleration the planner may use (m/s, m/s²).
+    #[serde(default = "d_flight_max_speed")]
+    pub max_speed: f32,
+    #[serde(default = "d_flight_max_accel")]
+    pub max_accel: f32,
+    /// Altitude band the plans stay in (m above home, ENU z).
+    #[serde(default = "d_flight_altitude_band")]
+    pub altitude_band: [f32; 2],
+    /// Take-off and following altitude (m above home).
+    #[serde(default = "d_flight_altitude")]
+    pub altitude: f32,
+}
+
+impl Default for FlightCfg {
+    fn default() -> Self {
+        toml::from_str("").expect("all fields have defaults")
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MonitorCfg {
@@ -381,6 +407,10 @@ fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { 0.8 }
 fn d_ease_in_steps() -> usize { 3 }
+fn d_flight_max_speed() -> f32 { 4.0 }
+fn d_flight_max_accel() -> f32 { 5.0 }
+fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
+fn d_flight_altitude() -> f32 { 2.5 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -449,6 +479,16 @@ impl CompanionConfig {
         let nonneg = |f: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(field_err(f, "must be finite and ≥ 0")) };
         if !self.home_enu.iter().all(|x| x.is_finite()) {
             return Err(field_err("home_enu", "must be finite"));
+        }
+        let f = &self.flight;
+        pos("flight.max_speed", f.max_speed as f64)?;
+        pos("flight.max_accel", f.max_accel as f64)?;
+        let [z0, z1] = f.altitude_band;
+        if !(z0.is_finite() && z1.is_finite() && 0.0 < z0 && z0 < z1) {
+            return Err(field_err("flight.altitude_band", "must be [low, high] with 0 < low < high"));
+        }
+        if !(z0 <= f.altitude && f.altitude <= z1) {
+            return Err(field_err("flight.altitude", "must lie inside flight.altitude_band"));
         }
         crate::mavlink_link::parse_url(&self.mavlink.url).map_err(|e| field_err("mavlink.url", e.to_string()))?;
         pos("mavlink.heartbeat_hz", self.mavlink.heartbeat_hz)?;
