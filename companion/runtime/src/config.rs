@@ -406,7 +406,7 @@ fn d_lead() -> f64 { 0.1 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { 0.8 }
-fn d_ease_in_steps() -> usize { 3 }
+fn d_ease_in_steps() -> usize { 0 }
 fn d_flight_max_speed() -> f32 { 4.0 }
 fn d_flight_max_accel() -> f32 { 5.0 }
 fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
