@@ -16,10 +16,10 @@ NAMES = {"safeflow": "SafeFlow", "safeflowmatcher": "SafeFlowMatcher", "future-m
          "flow-vpred": "v-pred flow", "flow-posthoc": "adapter + post-hoc RSEPSS", "direct-chase": "direct-chase",
          "follow-prior": "follow prior (obstacle-blind; flow normalisation centre)",
          "ours-points": "ours, clearance to raw obstacle samples (geometry ablation)",
-         "ours-capsules": "ours, clearance to capsule tiles (geometry ablation; the default in sessions 4–7)",
+         "ours-capsules": "ours, clearance to capsule tiles (geometry ablation; the earlier default)",
          "ours-paper": "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
          "ours-unguarded": "ours without the executable-prefix guard",
-         "ours-hold": "ours with a prefix guard that holds instead of turning round (ours in sessions 7–8)"}
+         "ours-hold": "ours with a prefix guard that holds instead of turning round (the earlier ours)"}
 PAPER = {
     ("id", "macro"): {"safeflow": [4.128, 5.622, 0.006, 103.116, 0.938, 0.933, 0.213], "safeflowmatcher": [6.042, 8.747, 0.000, 113.782, 0.740, 0.469, 0.046],
                       "future-mpc": [3.881, 3.534, 0.043, 27.555, 0.583, 0.583, 0.125], "ours": [4.365, 5.448, 0.000, 82.094, 0.960, 0.913, 0.300],

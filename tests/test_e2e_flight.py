@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPANION = ROOT / "target" / "release" / "companion"
-# Episode 14: min clearance 0.86-0.93 m in all five FCITL sweeps of sessions 4-5. Episode 0, used
+# Episode 14: min clearance 0.86-0.93 m in all five FCITL sweeps flown on it. Episode 0, used
 # before, is a hard one for the current planner: its centre entered a trunk in two of those sweeps
 # (-0.15 m, -0.34 m) and in one CI run. Contact *rates* are the sweep's job (docs/BENCHMARKS.md);
 # this test checks the stack end to end on an episode the planner is expected to fly clean.

@@ -14,8 +14,8 @@ use fafp_core::rollout::{Planner, Predictor};
 /// ablations, docs/BENCHMARKS.md).
 /// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring, neighbour spreading, paired
 /// segment moves, prefix guard); `*-paper` runs the paper's point-only RSEPSS, `*-segments` /
-/// `*-spread` one extension each, `*-segspread` both (sessions 5–6), `*-unguarded` all but the guard,
-/// `*-hold` a guard that holds instead of turning (sessions 7–8).
+/// `*-spread` one extension each, `*-segspread` both (an earlier `ours`), `*-unguarded` all but the guard,
+/// `*-hold` a guard that holds instead of turning (the `ours` before the turning guard).
 const SAFE_FLOW: [&str; 24] = [
     "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
     "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",

@@ -611,6 +611,14 @@ mod tests {
         assert!(e.to_string().contains("mavlink.url"), "{e}");
         let e = CompanionConfig::from_toml("[zenoh]\nprefix = \"a/*\"\n").unwrap_err();
         assert!(e.to_string().contains("zenoh.prefix"), "{e}");
+        let e = CompanionConfig::from_toml("[flight]\naltitude = 9.0\n").unwrap_err();
+        assert!(e.to_string().contains("flight.altitude"), "{e}");
+        let e = CompanionConfig::from_toml("[flight]\naltitude_band = [3.0, 2.0]\n").unwrap_err();
+        assert!(e.to_string().contains("flight.altitude_band"), "{e}");
+        let e = CompanionConfig::from_toml("[flight]\nmax_speed = 0.0\n").unwrap_err();
+        assert!(e.to_string().contains("flight.max_speed"), "{e}");
+        let e = CompanionConfig::from_toml("[planning]\nease_in_steps = 40\n").unwrap_err();
+        assert!(e.to_string().contains("planning.ease_in_steps"), "{e}");
     }
 
     #[test]

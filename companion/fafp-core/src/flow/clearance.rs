@@ -5,13 +5,13 @@
 //!   over an 8 m crop a tree's ring at flight height holds only a handful of points, so a waypoint
 //!   0.6 m from every sample can still be inside the trunk (measured: `ours` touched an obstacle in
 //!   51 of 60 `fcitl_id_forest_medium` bench episodes with points, see docs/BENCHMARKS.md).
-//! - [`Geometry::Cylinders`] (default since session 8): signed distance to the vertical cylinders fitted to the samples
+//! - [`Geometry::Cylinders`] (the default): signed distance to the vertical cylinders fitted to the samples
 //!   ([`crate::planners::cylinder_fit`], the geometry Future-MPC plans against; covering radii
 //!   over-approximate the surface), negative inside, with the outward surface normal. A wall is
 //!   tiled by 1 m cylinders whose radius reaches ≈ 0.35 m beyond a 0.3 m wall's face.
-//! - [`Geometry::Capsules`] (default in sessions 4–7): the same pieces, each covered by the tighter of
+//! - [`Geometry::Capsules`] (the earlier default, `ours-capsules`): the same pieces, each covered by the tighter of
 //!   its cylinder and a capsule along its principal axis, so a wall tile is as thick as the wall's
-//!   samples. With the session-8 network the covering cylinders track better at no contact cost on
+//!   samples. With the shipped network the covering cylinders track better at no contact cost on
 //!   episode seed 7 (docs/results/benchmarks_history.md, "Benchmark v1: the compact network retrained from scratch on DAgger round 2"): the extra 0.35 m off a wall face keeps plans
 //!   away from wall ends.
 use crate::planners::cylinder_fit::{fit_capsules, fit_cylinders, Capsule, Cylinder};

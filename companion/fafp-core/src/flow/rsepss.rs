@@ -57,11 +57,11 @@ pub struct RsepssConfig {
     /// closer than this to the model ([`super::prefix_guard`]). `None` = no guard (the paper).
     pub guard: Option<f32>,
     /// With `guard`: turn a stopped segment round the obstacle when some heading within ±80° keeps
-    /// the bound, instead of holding ([`super::prefix_guard`]). Our extension (session 9).
+    /// the bound, instead of holding ([`super::prefix_guard`]). Our extension.
     pub guard_turn: bool,
     /// With `guard` and embedded sampling: guard each step's repaired candidate too, so the flow
     /// state advances from a guarded candidate (the paper's embedding, extended to the guard), not
-    /// only the final trajectory. Our extension (session 9).
+    /// only the final trajectory. Our extension.
     pub guard_every_step: bool,
 }
 
@@ -95,13 +95,13 @@ impl RsepssConfig {
         RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, guard_every_step: true, ..Self::segments_spread() }
     }
 
-    /// [`RsepssConfig::fafp`] with session 8's guard: on the final trajectory only, holding (`ours`
-    /// in sessions 7–8).
+    /// [`RsepssConfig::fafp`] with the earlier guard: on the final trajectory only, holding
+    /// (`ours-hold`).
     pub fn holding() -> Self {
         RsepssConfig { guard_turn: false, guard_every_step: false, ..Self::fafp() }
     }
 
-    /// Segment scoring and neighbour spreading: `ours` in sessions 5 and 6.
+    /// Segment scoring and neighbour spreading (`ours-segspread`, an earlier `ours`).
     pub fn segments_spread() -> Self {
         RsepssConfig { segments: true, spread: true, ..Default::default() }
     }
@@ -113,7 +113,7 @@ impl RsepssConfig {
 }
 
 /// The prefix guard's clearance bound (m): half of d_safe. Chosen on episode seed 7 among
-/// {0.15, 0.30, 0.45} with and without paired moves, by the rule of sessions 5–6 (fewest `ours`
+/// {0.15, 0.30, 0.45} with and without paired moves, by the stated rule (fewest `ours`
 /// episodes with contact, ID + OOD; ties by mean STT@8).
 pub const GUARD_CLEARANCE: f32 = 0.30;
 
