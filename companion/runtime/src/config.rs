@@ -605,20 +605,18 @@ mod tests {
 
     #[test]
     fn bad_values_name_the_field() {
-        let e = CompanionConfig::from_toml("[setpoint]\nrate_hz = 1.0\n").unwrap_err();
-        assert!(e.to_string().contains("setpoint.rate_hz"), "{e}");
-        let e = CompanionConfig::from_toml("[mavlink]\nurl = \"tcp:1.2.3.4\"\n").unwrap_err();
-        assert!(e.to_string().contains("mavlink.url"), "{e}");
-        let e = CompanionConfig::from_toml("[zenoh]\nprefix = \"a/*\"\n").unwrap_err();
-        assert!(e.to_string().contains("zenoh.prefix"), "{e}");
-        let e = CompanionConfig::from_toml("[flight]\naltitude = 9.0\n").unwrap_err();
-        assert!(e.to_string().contains("flight.altitude"), "{e}");
-        let e = CompanionConfig::from_toml("[flight]\naltitude_band = [3.0, 2.0]\n").unwrap_err();
-        assert!(e.to_string().contains("flight.altitude_band"), "{e}");
-        let e = CompanionConfig::from_toml("[flight]\nmax_speed = 0.0\n").unwrap_err();
-        assert!(e.to_string().contains("flight.max_speed"), "{e}");
-        let e = CompanionConfig::from_toml("[planning]\nease_in_steps = 40\n").unwrap_err();
-        assert!(e.to_string().contains("planning.ease_in_steps"), "{e}");
+        for (toml, field) in [
+            ("[setpoint]\nrate_hz = 1.0\n", "setpoint.rate_hz"),
+            ("[mavlink]\nurl = \"tcp:1.2.3.4\"\n", "mavlink.url"),
+            ("[zenoh]\nprefix = \"a/*\"\n", "zenoh.prefix"),
+            ("[flight]\naltitude = 9.0\n", "flight.altitude"),
+            ("[flight]\naltitude_band = [3.0, 2.0]\n", "flight.altitude_band"),
+            ("[flight]\nmax_speed = 0.0\n", "flight.max_speed"),
+            ("[planning]\nease_in_steps = 40\n", "planning.ease_in_steps"),
+        ] {
+            let e = CompanionConfig::from_toml(toml).unwrap_err();
+            assert!(e.to_string().contains(field), "{field}: {e}");
+        }
     }
 
     #[test]

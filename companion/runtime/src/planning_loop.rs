@@ -109,9 +109,10 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         match result {
             Ok(ego) => {
                 drop(rep);
-                let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
-                let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
-                let ego = if p.smooth.iterations > 0 {
+                // The obstacle model is built only when easing or smoothing will read it.
+                let ego = if p.ease_in_steps > 0 || p.smooth.iterations > 0 {
+                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
+                    let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
                     smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
                 } else {
                     ego
