@@ -32,6 +32,8 @@ pub struct CompanionConfig {
     #[serde(default)]
     pub setpoint: SetpointCfg,
     #[serde(default)]
+    pub collision_prevention: CollisionPreventionCfg,
+    #[serde(default)]
     pub monitor: MonitorCfg,
     #[serde(default)]
     pub log: LogCfg,
@@ -265,7 +267,7 @@ pub struct InputsCfg {
     /// Lidar cloud older than this → hold (s).
     #[serde(default = "d_lidar_stale")]
     pub lidar_stale_s: f64,
-    /// World-frame obstacle points are kept this long for cropping (s).
+    /// World-frame obstacle points are kept this long for the planner's crop and collision prevention (s).
     #[serde(default = "d_point_buffer")]
     pub point_buffer_s: f64,
     /// Clouds with more points are rejected (`too_large`) before decoding their data.
@@ -318,6 +320,35 @@ pub struct SetpointCfg {
     /// time instead of behind it. 0 = the plan at now.
     #[serde(default = "d_lead")]
     pub lead_s: f64,
+}
+
+/// Collision prevention on the measured state at the setpoint rate ([`crate::collision_prevention`]):
+/// approach speed toward each obstacle point near the vehicle limited to what still stops short of it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionPreventionCfg {
+    #[serde(default = "d_true")]
+    pub enabled: bool,
+    /// Distance (m) from the vehicle's surface (mission `uav.radius`) at which approach speed reaches 0.
+    #[serde(default = "d_cp_min_clearance")]
+    pub min_clearance_m: f32,
+    /// Obstacle points farther than this from the vehicle are ignored (m).
+    #[serde(default = "d_cp_range")]
+    pub range_m: f32,
+    /// Deceleration (m/s²) and response delay (s) the approach-speed limit assumes.
+    #[serde(default = "d_cp_brake_accel")]
+    pub brake_accel: f32,
+    #[serde(default = "d_cp_delay")]
+    pub delay_s: f32,
+    /// The autopilot's position-loop gain (1/s; PX4 MPC_XY_P).
+    #[serde(default = "d_cp_position_gain")]
+    pub position_gain: f32,
+    /// Braking acceleration per m/s of measured approach speed above the limit (1/s).
+    #[serde(default = "d_cp_brake_gain")]
+    pub brake_gain: f32,
+    /// The position setpoint moves back by at most this much along one obstacle's normal (m).
+    #[serde(default = "d_cp_max_shift")]
+    pub max_shift_m: f32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -411,9 +442,16 @@ fn d_flight_max_speed() -> f32 { 4.0 }
 fn d_flight_max_accel() -> f32 { 5.0 }
 fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
 fn d_flight_altitude() -> f32 { 2.5 }
+fn d_cp_min_clearance() -> f32 { 0.25 }
+fn d_cp_range() -> f32 { 3.0 }
+fn d_cp_brake_accel() -> f32 { 3.0 }
+fn d_cp_delay() -> f32 { 0.3 }
+fn d_cp_position_gain() -> f32 { 0.95 }
+fn d_cp_brake_gain() -> f32 { 3.0 }
+fn d_cp_max_shift() -> f32 { 1.0 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
-fn d_point_buffer() -> f64 { 3.0 }
+fn d_point_buffer() -> f64 { 8.0 }
 fn d_max_points() -> usize { 200_000 }
 fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
@@ -427,7 +465,7 @@ fn d_chunk() -> u64 { 256 * 1024 }
 macro_rules! empty_default {
     ($($t:ty),*) => {$(impl Default for $t { fn default() -> Self { toml::from_str("").expect("all fields have defaults") } })*};
 }
-empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, MonitorCfg, LogCfg);
+empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, CollisionPreventionCfg, MonitorCfg, LogCfg);
 
 impl Default for CompanionConfig {
     fn default() -> Self {
@@ -549,6 +587,19 @@ impl CompanionConfig {
         if self.planning.smooth_iterations > 1000 {
             return Err(field_err("planning.smooth_iterations", "must be <= 1000"));
         }
+        let cp = &self.collision_prevention;
+        nonneg("collision_prevention.min_clearance_m", cp.min_clearance_m as f64)?;
+        pos("collision_prevention.range_m", cp.range_m as f64)?;
+        pos("collision_prevention.brake_accel", cp.brake_accel as f64)?;
+        if !(0.05..=2.0).contains(&cp.delay_s) {
+            return Err(field_err("collision_prevention.delay_s", "must be in [0.05, 2] s"));
+        }
+        pos("collision_prevention.position_gain", cp.position_gain as f64)?;
+        nonneg("collision_prevention.brake_gain", cp.brake_gain as f64)?;
+        nonneg("collision_prevention.max_shift_m", cp.max_shift_m as f64)?;
+        if cp.range_m <= cp.min_clearance_m {
+            return Err(field_err("collision_prevention.range_m", "must exceed min_clearance_m"));
+        }
         pos("inputs.target_stale_s", self.inputs.target_stale_s)?;
         pos("inputs.lidar_stale_s", self.inputs.lidar_stale_s)?;
         pos("inputs.point_buffer_s", self.inputs.point_buffer_s)?;
@@ -613,6 +664,9 @@ mod tests {
             ("[flight]\naltitude_band = [3.0, 2.0]\n", "flight.altitude_band"),
             ("[flight]\nmax_speed = 0.0\n", "flight.max_speed"),
             ("[planning]\nease_in_steps = 40\n", "planning.ease_in_steps"),
+            ("[collision_prevention]\ndelay_s = 0.0\n", "collision_prevention.delay_s"),
+            ("[collision_prevention]\nbrake_accel = -1.0\n", "collision_prevention.brake_accel"),
+            ("[collision_prevention]\nrange_m = 0.1\n", "collision_prevention.range_m"),
         ] {
             let e = CompanionConfig::from_toml(toml).unwrap_err();
             assert!(e.to_string().contains(field), "{field}: {e}");

@@ -178,6 +178,13 @@ impl InputStore {
         }
     }
 
+    /// Recent world points (as [`Self::recent_points`]) within `radius` of `center`, without copying
+    /// the rest: the streamer's collision prevention asks at every setpoint.
+    pub fn points_near(&self, now: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
+        let r2 = radius * radius;
+        self.clouds.iter().filter(|c| now - c.stamp <= self.cfg.point_buffer_s).flat_map(|c| c.points.iter()).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
+    }
+
     /// World points from clouds measured within `point_buffer_s` of `now`.
     pub fn recent_points(&self, now: f64) -> Vec<[f32; 3]> {
         self.clouds.iter().filter(|c| now - c.stamp <= self.cfg.point_buffer_s).flat_map(|c| c.points.iter().map(|p| [p.x, p.y, p.z])).collect()

@@ -13,6 +13,7 @@
 //! | [`inputs`] | decoded observations | freshness, Δt target history, recent world points |
 //! | [`frames`] | scene ENU | PX4 local NED (and back) |
 //! | [`offboard`] | time, vehicle state, stop | phase, commands, desired setpoint kind |
+//! | [`collision_prevention`] | a setpoint, the measured state, nearby points | the setpoint with approach speed limited |
 //! | [`setpoint`] | a setpoint | the clamped (total, finite) setpoint |
 //! | [`timed_plan`] | a plan and a time | position / velocity / acceleration at that time |
 //! | [`log_summary`] | an MCAP file | per-channel counts, rates, gaps |
@@ -20,6 +21,7 @@
 //! See docs/INTERFACES.md, section "companion run".
 pub mod clock;
 pub mod codec;
+pub mod collision_prevention;
 pub mod config;
 pub mod error;
 pub mod fake_autopilot;

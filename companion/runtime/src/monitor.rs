@@ -50,6 +50,7 @@ pub fn status(shared: &Shared, heartbeat_timeout: f64) -> Value {
             "planner_failures": r.planner_failures,
             "setpoints": r.setpoints,
             "clamped_setpoints": r.clamped,
+            "collision_prevention_setpoints": r.cp_active,
             "tick_overruns": r.tick_overruns,
             "commands": r.commands,
             "mavlink_rx": r.mavlink_rx,

@@ -105,9 +105,9 @@ impl Companion {
                 let now = sh.clock.now();
                 sh.log.log_json(Topic::Status, now, &st);
                 zenoh_io::put(&ses, &status_key, st.to_string().into_bytes());
-                let (last, sent) = { let rep = lock(&sh.report); (rep.last_setpoint, rep.last_sent) };
+                let (last, sent, cpr) = { let rep = lock(&sh.report); (rep.last_setpoint, rep.last_sent, rep.last_cp) };
                 if let (Some(sp), Some(sent)) = (last, sent) {
-                    zenoh_io::put(&ses, &sp_key, streamer::setpoint_json(&sp, &sent, now, &sh).to_string().into_bytes());
+                    zenoh_io::put(&ses, &sp_key, streamer::setpoint_json(&sp, &sent, &cpr, now, &sh).to_string().into_bytes());
                 }
                 sleep_unless(&sh, 1.0 / hz);
             }

@@ -1,6 +1,7 @@
 //! State shared by the runtime's threads. Every lock is held only to copy or swap a value, never
 //! across I/O or planning, so the 20 Hz streamer cannot be blocked by the planner.
 use crate::clock::UnixClock;
+use crate::collision_prevention::CpReport;
 use crate::frames::Frames;
 use crate::inputs::InputStore;
 use crate::mcap_log::LogSender;
@@ -17,9 +18,13 @@ pub struct Report {
     /// The latest setpoint as the plan gave it, and as it was sent (with the drag feed-forward).
     pub last_setpoint: Option<Setpoint>,
     pub last_sent: Option<Setpoint>,
+    /// What collision prevention did to the latest setpoint.
+    pub last_cp: CpReport,
     pub hold_reason: Option<&'static str>,
     pub setpoints: u64,
     pub clamped: u64,
+    /// Setpoints collision prevention changed.
+    pub cp_active: u64,
     pub tick_overruns: u64,
     pub commands: u64,
     pub mavlink_rx: u64,

@@ -2,6 +2,7 @@
 //! SET_POSITION_TARGET_LOCAL_NED per tick, on absolute deadlines (no drift; an overrun re-anchors).
 //! It only copies values out of the shared state, so planning can never block it.
 use crate::codec::track::TrackObs;
+use crate::collision_prevention::{self as cp, CpParams, CpReport};
 use crate::config::{CompanionConfig, SetpointCfg, YawMode};
 use crate::frames::vec_enu_to_ned;
 use crate::inputs::Staleness;
@@ -130,11 +131,12 @@ pub fn clamp_limits(c: &SetpointCfg, m: &Mission) -> Clamp {
 
 /// The log record of one setpoint: the reference (scene ENU) and, under `ned`, exactly what was sent
 /// (`sent` = the reference with the drag feed-forward in its acceleration).
-pub fn setpoint_json(sp: &Setpoint, sent: &Setpoint, now: f64, shared: &Shared) -> serde_json::Value {
+pub fn setpoint_json(sp: &Setpoint, sent: &Setpoint, cpr: &CpReport, now: f64, shared: &Shared) -> serde_json::Value {
     let ned = shared.frames.point_enu_to_ned(&sent.position);
     let v = |x: &Vec3| [x.x, x.y, x.z];
     serde_json::json!({
         "stamp": now, "frame": "enu", "source": sp.source,
+        "collision_prevention": cpr.active, "nearest_obstacle": cpr.nearest.is_finite().then_some(cpr.nearest),
         "position": v(&sp.position), "velocity": v(&sp.velocity), "acceleration": v(&sp.acceleration), "yaw": sp.yaw,
         "ned": {"position": v(&ned), "velocity": v(&vec_enu_to_ned(&sent.velocity)),
                 "acceleration": v(&vec_enu_to_ned(&sent.acceleration)), "yaw": crate::frames::yaw_enu_to_ned(sent.yaw)},
@@ -150,6 +152,17 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
     }
     let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
     let limits = clamp_limits(&cfg.setpoint, &mission);
+    let cpc = &cfg.collision_prevention;
+    let cp_params = CpParams {
+        min_clearance: cpc.min_clearance_m,
+        radius: mission.uav.radius,
+        range: cpc.range_m,
+        brake_accel: cpc.brake_accel,
+        delay_s: cpc.delay_s,
+        position_gain: cpc.position_gain,
+        brake_gain: cpc.brake_gain,
+        max_shift: cpc.max_shift_m,
+    };
     let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);
     let mut selector = match cfg.setpoint.yaw_mode {
         YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
@@ -161,7 +174,8 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
     loop {
         let now = shared.clock.now();
         let vehicle = *lock(&shared.vehicle);
-        let position = vehicle.enu(&shared.frames).map(|(p, _, _)| p);
+        let measured = vehicle.enu(&shared.frames);
+        let position = measured.map(|(p, _, _)| p);
         let stop = shared.stop.load(Ordering::Relaxed);
         let cmds = machine.step(now, &vehicle, position, stop);
         for c in &cmds {
@@ -186,8 +200,19 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
         let plan = lock(&shared.plan).clone();
         let (sp, hold_reason) = selector.select(now, desired, plan.as_deref(), stale, position.unwrap_or_else(Vec3::zeros), target.as_ref());
         let mut clamped = false;
+        let mut cpr = CpReport { active: false, nearest: f32::INFINITY };
         let sp = sp.map(|sp| {
             if sp.source == Source::Plan {
+                // Collision prevention first, so the clamp bounds what it adds.
+                let sp = match measured {
+                    Some((p, v, _)) if cpc.enabled => {
+                        let near = lock(&shared.inputs).points_near(now, &p, cpc.range_m);
+                        let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near);
+                        cpr = r;
+                        Setpoint { position, velocity, acceleration, ..sp }
+                    }
+                    _ => sp,
+                };
                 let (out, what) = clamp(sp, &limits, position.unwrap_or(sp.position), sp.yaw);
                 clamped = what != Default::default();
                 out
@@ -199,7 +224,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
         if let (Some(sp), Some(sent)) = (&sp, &sent) {
             let msg = mavlink_link::setpoint(sent, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
             let _ = link.send(&msg);
-            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, sent, now, &shared));
+            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, sent, &cpr, now, &shared));
         }
         {
             let mut rep = lock(&shared.report);
@@ -211,6 +236,8 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
             if let Some(sp) = sp {
                 rep.setpoints += 1;
                 rep.clamped += clamped as u64;
+                rep.cp_active += cpr.active as u64;
+                rep.last_cp = cpr;
                 rep.last_setpoint = Some(sp);
                 rep.last_sent = sent;
             }

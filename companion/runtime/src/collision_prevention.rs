@@ -1,0 +1,281 @@
+//! Collision prevention on the measured state, at the setpoint rate (pure): the last guard between
+//! a plan and PX4's tracking error.
+//!
+//! The planner keeps its clearances around the *plan*; a vehicle behind PX4 flies up to ~1 m off it
+//! (cross-track p95 0.8 m in the real-PX4 sweep), and every contact there happened with the setpoint
+//! itself clear. So, like PX4's own Collision Prevention (CP_DIST, position mode only — it does
+//! nothing in offboard), every setpoint is checked against the obstacle points near the vehicle's
+//! *measured* position. The points are reduced to half-spaces around the vehicle (nearest point
+//! first, points behind a plane or within 0.15 m in front of it dropped, so the clearance kept to
+//! a dropped point can be up to 0.15 m less); for each, with normal n toward the obstacle and
+//! h = distance − (radius + min_clearance):
+//! - the velocity PX4 will command, u = v_sp + K_p·(p_sp − p) (PX4's MPC_XY_P position loop), may
+//!   approach at most v_allow(h) = a·(−τ + √(τ² + 2h/a)): the speed from which the vehicle still
+//!   stops within h after a response delay τ at deceleration a (0 inside the stop distance: it
+//!   stops approaching but never pushes away, which could fly it backwards into an obstacle the
+//!   forward sensor has not seen);
+//! - excess approach speed is removed from u along n: from the velocity setpoint's approach first,
+//!   then by moving the position setpoint back (at most `max_shift` per plane), and what the capped
+//!   shift leaves from the velocity setpoint again (so u is what PX4 computes from what is sent);
+//! - where a plane binds, or the vehicle already approaches faster than v_allow, feed-forward
+//!   acceleration toward n is dropped, and the latter adds `brake_gain`·excess along −n (PX4's
+//!   velocity loop alone brakes at only MPC_XY_VEL_P_ACC = 1.8 m/s² per m/s).
+//!
+//! Nothing changes where no plane binds. Motion along a wall is not limited (one plane, its foot);
+//! passing a tree limits the radial part of the approach before the closest point. An obstacle that
+//! enters `range` while the vehicle approaches faster than v_allow there (3.1 m/s with the defaults)
+//! gets the braking term at once. The position gain is applied in 3-D (PX4's MPC_Z_P is 1.0, close).
+use fafp_core::Vec3;
+
+/// Settings (`[collision_prevention]` in companion.toml).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CpParams {
+    /// Distance (m) from the vehicle's surface to an obstacle at which approach speed reaches 0.
+    pub min_clearance: f32,
+    /// The vehicle's radius (m): the mission's `uav.radius`.
+    pub radius: f32,
+    /// Obstacle points farther than this from the vehicle's centre are ignored (m).
+    pub range: f32,
+    /// Deceleration the approach-speed limit assumes (m/s²).
+    pub brake_accel: f32,
+    /// Response delay the approach-speed limit assumes (s).
+    pub delay_s: f32,
+    /// PX4's position-loop gain MPC_XY_P (1/s): how the sent position error becomes velocity.
+    pub position_gain: f32,
+    /// Braking acceleration per m/s of measured approach speed above the limit (1/s).
+    pub brake_gain: f32,
+    /// The position setpoint moves back by at most this much along one obstacle's normal (m): a
+    /// vehicle far behind its plan gets a bounded correction, not a jump of metres.
+    pub max_shift: f32,
+}
+
+/// What the filter did on one setpoint (counted in the status, logged with the setpoint).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CpReport {
+    /// At least one constraint changed the setpoint.
+    pub active: bool,
+    /// Distance from the vehicle's centre to the nearest obstacle point in range (m; ∞ = none).
+    pub nearest: f32,
+}
+
+/// At most this many half-spaces around the vehicle.
+const MAX_PLANES: usize = 12;
+/// Correction passes over the planes at most.
+const MAX_PASSES: usize = 4;
+/// See [`constraints`] (m).
+const PLANE_TOLERANCE: f32 = 0.15;
+
+/// The approach speed from which a vehicle still stops within `h` (m) after `delay` (s) at
+/// deceleration `a`; 0 inside the stop distance (h ≤ 0). Never negative: pushing the vehicle away
+/// from an obstacle it sees could fly it backwards into one its forward sensor has not seen.
+pub fn allowed_approach_speed(h: f32, a: f32, delay: f32) -> f32 {
+    if h <= 0.0 {
+        return 0.0;
+    }
+    a * (-delay + (delay * delay + 2.0 * h / a).sqrt())
+}
+
+/// The obstacles around `p` within `range` as half-spaces, nearest first: (distance, unit normal from
+/// `p` toward the obstacle). The nearest point makes the first plane (through it, facing `p`); every
+/// point behind a plane already made is dropped (the rest of that tree or wall), and the nearest
+/// point left makes the next — the convex safe region of safe-flight-corridor planners. So a wall
+/// alongside gives one plane, its foot, and motion along it is free.
+fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
+    let mut near: Vec<(f32, Vec3)> = points.iter().filter_map(|q| {
+        let d = (q - p).norm();
+        (d <= range && d > 1e-4).then_some((d, *q))
+    }).collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut planes: Vec<(f32, Vec3, Vec3)> = vec![];
+    for (d, q) in near {
+        // Points within PLANE_TOLERANCE in front of a plane count as on it: range noise and the
+        // drift of the 3 s point buffer would otherwise cut a wall alongside into slanted planes.
+        if planes.iter().all(|(_, n, q0)| n.dot(&(q - q0)) < -PLANE_TOLERANCE) {
+            planes.push((d, (q - p) / d, q));
+            if planes.len() == MAX_PLANES {
+                break;
+            }
+        }
+    }
+    planes.into_iter().map(|(d, n, _)| (d, n)).collect()
+}
+
+/// Filters one setpoint (`position`, `velocity`, `acceleration`, scene ENU) against the obstacle
+/// points near the vehicle at `p` moving at `v`. Returns the new (position, velocity,
+/// acceleration) and what was done. A non-finite position passes unfiltered to the clamp after
+/// this, which holds; non-finite velocity or acceleration feed-forwards become zero.
+pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[Vec3]) -> ((Vec3, Vec3, Vec3), CpReport) {
+    let finite = |x: &Vec3| x.iter().all(|e| e.is_finite());
+    // A non-finite position goes on to the clamp (which holds); non-finite feed-forwards are dropped.
+    let (mut pos, mut vel, mut acc) = sp;
+    if !finite(&vel) {
+        vel = Vec3::zeros();
+    }
+    if !finite(&acc) {
+        acc = Vec3::zeros();
+    }
+    let cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range) } else { vec![] };
+    let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.0) };
+    let kp = c.position_gain.max(1e-3);
+    let stop = c.radius + c.min_clearance;
+    // Repeated until no plane has excess (a correction along one normal can raise the approach on a
+    // plane at an obtuse angle to it); bounded, since each pass only removes approach.
+    let mut bound = vec![false; cons.len()];
+    let mut shifted = vec![0.0f32; cons.len()];
+    for _ in 0..MAX_PASSES {
+        let mut changed = false;
+        for (i, (dist, n)) in cons.iter().enumerate() {
+            let allow = allowed_approach_speed(dist - stop, c.brake_accel, c.delay_s);
+            let u = vel + (pos - p) * kp;
+            let excess = u.dot(n) - allow;
+            if excess > 1e-4 {
+                bound[i] = true;
+                changed = true;
+                // From the velocity setpoint's approach first, then from the position (at most
+                // max_shift per plane), and what the capped shift leaves from the velocity again.
+                let from_vel = excess.min(vel.dot(n).max(0.0));
+                let shift = ((excess - from_vel) / kp).min((c.max_shift - shifted[i]).max(0.0));
+                shifted[i] += shift;
+                pos -= n * shift;
+                vel -= n * (excess - kp * shift);
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    for (i, (dist, n)) in cons.iter().enumerate() {
+        let over = v.dot(n) - allowed_approach_speed(dist - stop, c.brake_accel, c.delay_s);
+        if over > 0.0 || bound[i] {
+            // No feed-forward toward the obstacle, and braking when the vehicle itself is too fast.
+            acc -= n * acc.dot(n).max(0.0);
+            acc -= n * (c.brake_gain * over.max(0.0));
+        }
+    }
+    report.active = bound.iter().any(|b| *b) || acc != sp.2;
+    ((pos, vel, acc), report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> CpParams {
+        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0 }
+    }
+
+    /// A wall of points at x = `x`, spanning y and z around the vehicle.
+    fn wall(x: f32) -> Vec<Vec3> {
+        let mut w = vec![];
+        for i in -20..=20 {
+            for k in -4..=4 {
+                w.push(Vec3::new(x, i as f32 * 0.1, 2.5 + k as f32 * 0.1));
+            }
+        }
+        w
+    }
+
+    #[test]
+    fn stopping_speed_curve() {
+        assert_eq!(allowed_approach_speed(0.0, 3.0, 0.3), 0.0);
+        // v·τ + v²/(2a) = h at the returned speed.
+        let v = allowed_approach_speed(1.0, 3.0, 0.3);
+        assert!((v * 0.3 + v * v / 6.0 - 1.0).abs() < 1e-4, "{v}");
+        assert_eq!(allowed_approach_speed(-0.15, 3.0, 0.3), 0.0, "inside the stop distance: no approach, no push");
+        assert!(allowed_approach_speed(2.0, 3.0, 0.3) > v, "monotone");
+    }
+
+    #[test]
+    fn open_space_and_motion_along_a_wall_pass_unchanged() {
+        let sp = (Vec3::new(0.5, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &[]);
+        assert_eq!(out, sp);
+        assert!(!r.active && r.nearest.is_infinite());
+        // A wall 1 m to the side (y = 1): flying along it at 3 m/s is not limited.
+        let side: Vec<Vec3> = wall(0.0).iter().map(|q| Vec3::new(q.y * 5.0, 1.0, q.z)).collect();
+        let sp = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::zeros());
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &side);
+        assert!(!r.active, "{r:?}");
+        assert_eq!(out, sp);
+    }
+
+    #[test]
+    fn approach_toward_a_wall_is_limited_to_the_stopping_speed() {
+        let c = params();
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let pts = wall(1.0);
+        // Plan at 3 m/s straight into a wall 1 m ahead (0.5 m beyond the stop distance).
+        let sp = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 0.0));
+        let ((pos, vel, acc), r) = filter(&c, p, Vec3::new(0.5, 0.0, 0.0), sp, &pts);
+        assert!(r.active && (r.nearest - 1.0).abs() < 1e-3);
+        let allow = allowed_approach_speed(1.0 - 0.5, 3.0, 0.3);
+        let u = vel + (pos - p) * c.position_gain;
+        assert!(u.x <= allow + 1e-3, "commanded approach {u} > {allow}");
+        assert!(acc.x <= 0.0, "no feed-forward into the wall: {acc}");
+        assert!(vel.y.abs() < 1e-6 && pos.y.abs() < 1e-6, "nothing sideways");
+    }
+
+    #[test]
+    fn fast_measured_approach_brakes_and_inside_the_stop_distance_backs_off() {
+        let c = params();
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        // Setpoint at the vehicle, but the vehicle itself flies at 3 m/s toward a wall 0.8 m ahead.
+        let sp = (p, Vec3::zeros(), Vec3::zeros());
+        let ((_, _, acc), r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &wall(0.8));
+        assert!(r.active && acc.x < -1.0, "brakes: {acc}");
+        // 0.4 m from the wall (inside 0.5): a setpoint into it no longer approaches.
+        let sp = (Vec3::new(0.2, 0.0, 2.5), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros());
+        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(0.4));
+        assert!((vel + (pos - p) * c.position_gain).x <= 1e-4, "stops approaching");
+        // Far behind a plan that runs into the wall: the position moves back by at most max_shift.
+        let sp = (Vec3::new(3.0, 0.0, 2.5), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros());
+        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(1.0));
+        assert!((3.0 - pos.x - c.max_shift).abs() < 1e-4, "{pos}");
+        let allow = allowed_approach_speed(0.5, 3.0, 0.3);
+        assert!(((vel + (pos - p) * c.position_gain).x - allow).abs() < 1e-3, "the velocity takes the rest: {vel}");
+    }
+
+    #[test]
+    fn a_corner_holds_both_walls() {
+        let c = params();
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let mut pts = wall(0.7);
+        pts.extend(wall(0.0).iter().map(|q| Vec3::new(q.y * 3.0, 0.7, q.z)));
+        let sp = (Vec3::new(0.5, 0.5, 2.5), Vec3::new(2.0, 2.0, 0.0), Vec3::zeros());
+        let ((pos, vel, _), r) = filter(&c, p, Vec3::zeros(), sp, &pts);
+        assert!(r.active);
+        let u = vel + (pos - p) * c.position_gain;
+        let allow = allowed_approach_speed(0.7 - 0.5, 3.0, 0.3);
+        assert!(u.x <= allow + 0.05 && u.y <= allow + 0.05, "{u} vs {allow}");
+    }
+
+    #[test]
+    fn a_tree_is_one_plane_and_two_trees_two() {
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let tree = |cx: f32, cy: f32, r: f32| -> Vec<Vec3> {
+            (0..36).flat_map(|i| (0..5).map(move |k| {
+                let a = i as f32 * std::f32::consts::TAU / 36.0;
+                Vec3::new(cx + r * a.cos(), cy + r * a.sin(), 2.0 + k as f32 * 0.25)
+            })).collect()
+        };
+        assert_eq!(constraints(&p, &tree(1.5, 0.3, 0.3), 3.0).len(), 1);
+        let mut two = tree(1.5, 0.8, 0.3);
+        two.extend(tree(1.5, -0.8, 0.3));
+        let c = constraints(&p, &two, 3.0);
+        assert_eq!(c.len(), 2, "{c:?}");
+        assert!(c[0].1.y * c[1].1.y < 0.0, "one each side");
+    }
+
+    #[test]
+    fn non_finite_input_passes_to_the_clamp() {
+        let sp = (Vec3::new(f32::NAN, 0.0, 2.5), Vec3::zeros(), Vec3::zeros());
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::zeros(), sp, &wall(0.6));
+        assert!(out.0.x.is_nan() && !r.active);
+        // A NaN velocity feed-forward is dropped and the position still filtered.
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let sp = (Vec3::new(0.5, 0.0, 2.5), Vec3::new(f32::NAN, 0.0, 0.0), Vec3::new(0.0, f32::INFINITY, 0.0));
+        let ((pos, vel, acc), _) = filter(&params(), p, Vec3::zeros(), sp, &wall(0.6));
+        assert!(vel.iter().chain(acc.iter()).chain(pos.iter()).all(|x| x.is_finite()), "{pos} {vel} {acc}");
+        assert!((vel + (pos - p) * 0.95).x <= allowed_approach_speed(0.1, 3.0, 0.3) + 1e-4);
+    }
+}
