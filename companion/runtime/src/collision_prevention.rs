@@ -88,8 +88,9 @@ fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
     near.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut planes: Vec<(f32, Vec3, Vec3)> = vec![];
     for (d, q) in near {
-        // Points within PLANE_TOLERANCE in front of a plane count as on it: range noise and the
-        // drift of the 3 s point buffer would otherwise cut a wall alongside into slanted planes.
+        // Points within PLANE_TOLERANCE in front of a plane count as on it: range noise and the drift
+        // of the remembered points (`memory_s`) would otherwise cut a wall alongside into
+        // slanted planes.
         if planes.iter().all(|(_, n, q0)| n.dot(&(q - q0)) < -PLANE_TOLERANCE) {
             planes.push((d, (q - p) / d, q));
             if planes.len() == MAX_PLANES {

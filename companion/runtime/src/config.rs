@@ -267,7 +267,8 @@ pub struct InputsCfg {
     /// Lidar cloud older than this → hold (s).
     #[serde(default = "d_lidar_stale")]
     pub lidar_stale_s: f64,
-    /// World-frame obstacle points are kept this long for the planner's crop and collision prevention (s).
+    /// World-frame obstacle points from this long ago feed the planner's crop (s); collision
+    /// prevention remembers its own `memory_s`.
     #[serde(default = "d_point_buffer")]
     pub point_buffer_s: f64,
     /// Clouds with more points are rejected (`too_large`) before decoding their data.
@@ -349,6 +350,10 @@ pub struct CollisionPreventionCfg {
     /// The position setpoint moves back by at most this much along one obstacle's normal (m).
     #[serde(default = "d_cp_max_shift")]
     pub max_shift_m: f32,
+    /// Lidar points are remembered this long for collision prevention (s; ≥ inputs.point_buffer_s
+    /// is what makes sense: the trees beside and behind a vehicle the forward lidar no longer sees).
+    #[serde(default = "d_cp_memory")]
+    pub memory_s: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -449,9 +454,10 @@ fn d_cp_delay() -> f32 { 0.3 }
 fn d_cp_position_gain() -> f32 { 0.95 }
 fn d_cp_brake_gain() -> f32 { 3.0 }
 fn d_cp_max_shift() -> f32 { 1.0 }
+fn d_cp_memory() -> f64 { 8.0 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
-fn d_point_buffer() -> f64 { 8.0 }
+fn d_point_buffer() -> f64 { 3.0 }
 fn d_max_points() -> usize { 200_000 }
 fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
@@ -597,6 +603,7 @@ impl CompanionConfig {
         pos("collision_prevention.position_gain", cp.position_gain as f64)?;
         nonneg("collision_prevention.brake_gain", cp.brake_gain as f64)?;
         nonneg("collision_prevention.max_shift_m", cp.max_shift_m as f64)?;
+        pos("collision_prevention.memory_s", cp.memory_s)?;
         if cp.range_m <= cp.min_clearance_m {
             return Err(field_err("collision_prevention.range_m", "must exceed min_clearance_m"));
         }
@@ -667,6 +674,7 @@ mod tests {
             ("[collision_prevention]\ndelay_s = 0.0\n", "collision_prevention.delay_s"),
             ("[collision_prevention]\nbrake_accel = -1.0\n", "collision_prevention.brake_accel"),
             ("[collision_prevention]\nrange_m = 0.1\n", "collision_prevention.range_m"),
+            ("[collision_prevention]\nmemory_s = 0.0\n", "collision_prevention.memory_s"),
         ] {
             let e = CompanionConfig::from_toml(toml).unwrap_err();
             assert!(e.to_string().contains(field), "{field}: {e}");

@@ -2,7 +2,7 @@
 //! [`crate::codec`], gates stamps, counts every rejection, and answers the planning loop's questions:
 //! are inputs fresh, what is the target history at Δt spacing, which obstacle points are recent.
 //! The scene geometry is never given to the companion: obstacles are only what the lidar saw during
-//! the last `point_buffer_s`.
+//! the last `point_buffer_s` (the planner) or the last `keep_points_s` (collision prevention).
 use crate::codec::cloud::{decode_cloud, CloudObs};
 use crate::codec::track::{decode_track, TrackObs};
 use crate::codec::{Reject, RejectLog, StampGate};
@@ -53,6 +53,8 @@ pub struct InputStore {
     cfg: InputsCfg,
     /// Target observations kept this long (s): history L·Δt plus margin.
     track_keep_s: f64,
+    /// Clouds kept this long (s): the longest window anything asks for.
+    cloud_keep_s: f64,
     track: VecDeque<TrackObs>,
     clouds: VecDeque<CloudObs>,
     track_gate: StampGate,
@@ -67,6 +69,7 @@ impl InputStore {
     pub fn new(cfg: InputsCfg, history: usize, dt: f32) -> Self {
         InputStore {
             track_keep_s: history as f64 * dt as f64 + 2.0,
+            cloud_keep_s: cfg.point_buffer_s,
             cfg,
             track: VecDeque::new(),
             clouds: VecDeque::new(),
@@ -118,11 +121,18 @@ impl InputStore {
         self.counts.dropped_points += obs.dropped_non_finite as u64;
         let stamp = obs.stamp;
         self.clouds.push_back(obs);
-        while self.clouds.front().is_some_and(|c| stamp - c.stamp > self.cfg.point_buffer_s) {
+        while self.clouds.front().is_some_and(|c| stamp - c.stamp > self.cloud_keep_s) {
             self.clouds.pop_front();
         }
         self.counts.clouds += 1;
         Ingest::Accepted
+    }
+
+    /// Keep clouds for at least `s` seconds (collision prevention's memory), whatever
+    /// `point_buffer_s` is.
+    pub fn keep_points_s(mut self, s: f64) -> Self {
+        self.cloud_keep_s = self.cloud_keep_s.max(s);
+        self
     }
 
     pub fn target_age(&self, now: f64) -> Option<f64> {
@@ -178,11 +188,12 @@ impl InputStore {
         }
     }
 
-    /// Recent world points (as [`Self::recent_points`]) within `radius` of `center`, without copying
-    /// the rest: the streamer's collision prevention asks at every setpoint.
-    pub fn points_near(&self, now: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
+    /// World points from clouds measured within `window_s` of `now` (at most what
+    /// [`Self::keep_points_s`] kept) within `radius` of `center`, without copying the rest: the
+    /// streamer's collision prevention asks at every setpoint.
+    pub fn points_near(&self, now: f64, window_s: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
         let r2 = radius * radius;
-        self.clouds.iter().filter(|c| now - c.stamp <= self.cfg.point_buffer_s).flat_map(|c| c.points.iter()).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
+        self.clouds.iter().filter(|c| now - c.stamp <= window_s).flat_map(|c| c.points.iter()).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
     }
 
     /// World points from clouds measured within `point_buffer_s` of `now`.
@@ -259,5 +270,21 @@ mod tests {
         assert_eq!(s.counts.empty_clouds, 1);
         assert_eq!(s.recent_points(101.6).len(), 0);
         assert_eq!(s.staleness(101.6), Some(Staleness::NoTarget));
+    }
+
+    #[test]
+    fn collision_prevention_remembers_longer_than_the_planner() {
+        // The planner sees 3 s (the default point_buffer_s), collision prevention 8 s.
+        let mut s = store().keep_points_s(8.0);
+        let id = [1.0, 0.0, 0.0, 0.0];
+        s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0], [5.0, 0.0, 0.0]]), 100.0);
+        s.ingest_cloud(&encode_cloud(106.0, [0.0; 3], id, &[[2.0, 0.0, 0.0]]), 106.0);
+        assert_eq!(s.recent_points(106.0).len(), 1, "the planner's window is 3 s");
+        let near = s.points_near(106.0, 8.0, &Vec3::zeros(), 3.0);
+        assert_eq!(near.len(), 2, "6 s old points stay for collision prevention, within its range only");
+        s.ingest_cloud(&encode_cloud(108.5, [0.0; 3], id, &[]), 108.5);
+        assert_eq!(s.points_near(108.5, 8.0, &Vec3::zeros(), 3.0).len(), 1, "and go after 8 s");
+        // Asking for less than is kept is honoured.
+        assert_eq!(s.points_near(108.5, 1.0, &Vec3::zeros(), 3.0).len(), 0);
     }
 }

@@ -61,7 +61,7 @@ impl Companion {
             clock: UnixClock::new(),
             frames: Frames::new(cfg.home_enu),
             vehicle: Mutex::new(Default::default()),
-            inputs: Mutex::new(InputStore::new(cfg.inputs.clone(), r.history, r.dt)),
+            inputs: Mutex::new(InputStore::new(cfg.inputs.clone(), r.history, r.dt).keep_points_s(cfg.collision_prevention.memory_s)),
             plan: Mutex::new(None),
             report: Mutex::new(Report { phase: "wait_autopilot", ..Default::default() }),
             stop: Arc::new(AtomicBool::new(false)),

@@ -206,7 +206,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                 // Collision prevention first, so the clamp bounds what it adds.
                 let sp = match measured {
                     Some((p, v, _)) if cpc.enabled => {
-                        let near = lock(&shared.inputs).points_near(now, &p, cpc.range_m);
+                        let near = lock(&shared.inputs).points_near(now, cpc.memory_s, &p, cpc.range_m);
                         let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near);
                         cpr = r;
                         Setpoint { position, velocity, acceleration, ..sp }
