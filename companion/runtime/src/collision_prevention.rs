@@ -50,12 +50,19 @@ pub struct CpParams {
 }
 
 /// What the filter did on one setpoint (counted in the status, logged with the setpoint).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CpReport {
     /// At least one constraint changed the setpoint.
     pub active: bool,
     /// Distance from the vehicle's centre to the nearest obstacle point in range (m; ∞ = none).
     pub nearest: f32,
+}
+
+impl Default for CpReport {
+    /// Nothing done, nothing in range.
+    fn default() -> Self {
+        CpReport { active: false, nearest: f32::INFINITY }
+    }
 }
 
 /// At most this many half-spaces around the vehicle.

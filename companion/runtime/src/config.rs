@@ -356,6 +356,22 @@ pub struct CollisionPreventionCfg {
     pub memory_s: f64,
 }
 
+impl CollisionPreventionCfg {
+    /// The filter's settings for a vehicle of `radius` (m).
+    pub fn params(&self, radius: f32) -> crate::collision_prevention::CpParams {
+        crate::collision_prevention::CpParams {
+            min_clearance: self.min_clearance_m,
+            radius,
+            range: self.range_m,
+            brake_accel: self.brake_accel,
+            delay_s: self.delay_s,
+            position_gain: self.position_gain,
+            brake_gain: self.brake_gain,
+            max_shift: self.max_shift_m,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum YawMode {

@@ -193,12 +193,17 @@ impl InputStore {
     /// streamer's collision prevention asks at every setpoint.
     pub fn points_near(&self, now: f64, window_s: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
         let r2 = radius * radius;
-        self.clouds.iter().filter(|c| now - c.stamp <= window_s).flat_map(|c| c.points.iter()).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
+        self.points_within(now, window_s).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
     }
 
     /// World points from clouds measured within `point_buffer_s` of `now`.
     pub fn recent_points(&self, now: f64) -> Vec<[f32; 3]> {
-        self.clouds.iter().filter(|c| now - c.stamp <= self.cfg.point_buffer_s).flat_map(|c| c.points.iter().map(|p| [p.x, p.y, p.z])).collect()
+        self.points_within(now, self.cfg.point_buffer_s).map(|p| [p.x, p.y, p.z]).collect()
+    }
+
+    /// Every point of the clouds measured within `window_s` of `now`.
+    fn points_within(&self, now: f64, window_s: f64) -> impl Iterator<Item = &Vec3> {
+        self.clouds.iter().filter(move |c| now - c.stamp <= window_s).flat_map(|c| c.points.iter())
     }
 }
 

@@ -2,7 +2,7 @@
 //! SET_POSITION_TARGET_LOCAL_NED per tick, on absolute deadlines (no drift; an overrun re-anchors).
 //! It only copies values out of the shared state, so planning can never block it.
 use crate::codec::track::TrackObs;
-use crate::collision_prevention::{self as cp, CpParams, CpReport};
+use crate::collision_prevention::{self as cp, CpReport};
 use crate::config::{CompanionConfig, SetpointCfg, YawMode};
 use crate::frames::vec_enu_to_ned;
 use crate::inputs::Staleness;
@@ -153,16 +153,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
     let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
     let limits = clamp_limits(&cfg.setpoint, &mission);
     let cpc = &cfg.collision_prevention;
-    let cp_params = CpParams {
-        min_clearance: cpc.min_clearance_m,
-        radius: mission.uav.radius,
-        range: cpc.range_m,
-        brake_accel: cpc.brake_accel,
-        delay_s: cpc.delay_s,
-        position_gain: cpc.position_gain,
-        brake_gain: cpc.brake_gain,
-        max_shift: cpc.max_shift_m,
-    };
+    let cp_params = cpc.params(mission.uav.radius);
     let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);
     let mut selector = match cfg.setpoint.yaw_mode {
         YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
@@ -200,7 +191,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
         let plan = lock(&shared.plan).clone();
         let (sp, hold_reason) = selector.select(now, desired, plan.as_deref(), stale, position.unwrap_or_else(Vec3::zeros), target.as_ref());
         let mut clamped = false;
-        let mut cpr = CpReport { active: false, nearest: f32::INFINITY };
+        let mut cpr = CpReport::default();
         let sp = sp.map(|sp| {
             if sp.source == Source::Plan {
                 // Collision prevention first, so the clamp bounds what it adds.
