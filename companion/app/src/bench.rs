@@ -17,9 +17,10 @@ use std::path::PathBuf;
 
 #[derive(Args, Clone)]
 pub struct BenchArgs {
-    /// Benchmark suite of embedded missions: id, ood or all (ignored when --mission is given); `paper`
-    /// runs every comparison, ablation and stress test of the paper and writes its tables
-    /// (beside the paper's numbers), the checked claims and the figures into --out.
+    /// Benchmark suite of embedded missions: id, ood or all (benchmark v2), v1-id, v1-ood or v1-all
+    /// (ignored when --mission is given); `paper` (v2) and `v1-paper` run every comparison, ablation
+    /// and stress test of the paper and write its tables (beside the paper's numbers), the checked
+    /// claims and the figures into --out.
     #[arg(long, default_value = "id")]
     pub suite: String,
     /// Comma-separated methods, e.g. future-mpc,direct-chase.
@@ -88,13 +89,9 @@ pub fn build_groups(missions: Vec<Mission>, limit: Option<usize>) -> Result<Vec<
         .collect()
 }
 
+/// One benchmark run of `a`'s methods on `a`'s suite or missions. `companion bench` sends
+/// `--calibrate` and the paper suites to their own modules first (main.rs).
 pub fn run(a: BenchArgs) -> Result<()> {
-    if a.calibrate {
-        return crate::calibrate::run(&a);
-    }
-    if a.suite == "paper" && a.mission.is_empty() {
-        return crate::paper_suite::run(&a);
-    }
     let started = std::time::Instant::now();
     let groups = prepare(&a)?;
     run_groups(&a, &groups, started)

@@ -8,6 +8,7 @@ mod clock;
 mod data_cmd;
 mod log_cmd;
 mod missions;
+mod paper_report;
 mod paper_suite;
 mod monitor_cmd;
 mod plot;
@@ -54,7 +55,7 @@ fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
         Cmd::Scene(a) => scene_cmd::run(a),
-        Cmd::Bench(a) => bench::run(a),
+        Cmd::Bench(a) => bench_cmd(a),
         Cmd::Plot(a) => plot::run(a),
         Cmd::Data(a) => data_cmd::run(a),
         Cmd::Run(a) => run_cmd::run(a),
@@ -67,4 +68,17 @@ fn main() {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
+}
+
+/// `companion bench`: the calibration check, a paper suite, or one benchmark run.
+fn bench_cmd(a: bench::BenchArgs) -> anyhow::Result<()> {
+    if a.calibrate {
+        return calibrate::run(&a);
+    }
+    if a.mission.is_empty() {
+        if let Some((_, version)) = paper_suite::SUITES.iter().find(|(name, _)| *name == a.suite) {
+            return paper_suite::run(&a, *version);
+        }
+    }
+    bench::run(a)
 }

@@ -42,7 +42,7 @@ pub fn load_file(path: &Path) -> Result<Mission> {
 /// `v1-all` (benchmark v1).
 pub fn suite(name: &str) -> Result<Vec<Mission>> {
     if !SUITES.contains(&name) {
-        bail!("unknown suite `{name}` (expected one of {}, or paper)", SUITES.join(", "));
+        bail!("unknown suite `{name}` (expected one of {}, or paper / v1-paper)", SUITES.join(", "));
     }
     let (files, split) = match name.strip_prefix("v1-") {
         Some(split) => (&EMBEDDED_V1, split),
