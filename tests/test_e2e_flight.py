@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from sitl_harness.ports import free_port
+
 ROOT = Path(__file__).resolve().parents[1]
 COMPANION = ROOT / "target" / "release" / "companion"
 # Episode 14: min clearance 0.86-0.93 m in all five FCITL sweeps flown on it. Episode 0, used
@@ -17,13 +19,6 @@ COMPANION = ROOT / "target" / "release" / "companion"
 # this test checks the stack end to end on an episode the planner is expected to fly clean.
 EPISODE = 14
 
-
-def free_port(kind) -> int:
-    s = socket.socket(socket.AF_INET, kind)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 @pytest.mark.timeout(240)

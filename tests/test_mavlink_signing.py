@@ -17,16 +17,10 @@ COMPANION = ROOT / "target" / "release" / "companion"
 sys.path.insert(0, str(ROOT / "sitl_harness"))
 
 from sitl_harness.autopilot import Autopilot  # noqa: E402
+from sitl_harness.ports import free_port  # noqa: E402
 
 OFFBOARD_MAIN = 6
 
-
-def free_port(kind=socket.SOCK_DGRAM) -> int:
-    s = socket.socket(socket.AF_INET, kind)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class Flight:

@@ -18,18 +18,12 @@ import pytest
 import zenoh
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
+from sitl_harness.ports import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 COMPANION = Path(os.environ.get("FAFP_COMPANION", ROOT / "target" / "release" / "companion"))
 PREFIX = "test/pycrash"
 
-
-def free_port(kind) -> int:
-    s = socket.socket(socket.AF_INET, kind)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def read_until_cut(path: Path):

@@ -1,7 +1,8 @@
 """The emulator against real PX4 on the same setpoint streams.
 
 A companion flight log (`companion run --log`, MCAP) of a real PX4 flight holds what was streamed
-(`/setpoint`, 20 Hz), when each plan was made (`/plan`) and how PX4 flew it (`/vehicle/local_position_ned`).
+(`/setpoint`, 20 Hz), when each plan was made (`/plan`) and how PX4 flew it (`/vehicle/local_position_ned`,
+`/vehicle/attitude`).
 `replay` flies that setpoint stream through the emulator's controller and JSBSim vehicle, offline and
 faster than real time, from a hover at PX4's position when following began. The companion starts
 every plan from the vehicle it flies, so a stream recorded behind PX4 carries PX4's own drift; the
@@ -12,7 +13,8 @@ position - PX4 position) at that instant, i.e. the same plans anchored on the em
 calibration.json, calibration.md (table) and calibration.png (per flight, PX4 beside the emulator).
 
 A trace is a plain dict (JSON-serialisable): `sp_t, sp_pos, sp_vel, sp_acc, sp_yaw` (NED) and
-`veh_t, veh_pos, veh_vel` (PX4's estimate, NED) and `replans` (plan start times), times in seconds
+`veh_t, veh_pos, veh_vel` (PX4's estimate, NED), `yaw_t, yaw` (PX4's heading, when logged) and `replans`
+(plan start times), times in seconds
 of PX4's own clock from the start of following, and `realtime_factor` (PX4 seconds per wall second).
 """
 
@@ -38,8 +40,8 @@ def load_flight(path) -> dict:
 
     from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 
-    sp, veh, phases, plans = [], [], {}, []
-    topics = ["/setpoint", "/vehicle/local_position_ned", "/events", "/plan"]
+    sp, veh, phases, plans, att = [], [], {}, [], []
+    topics = ["/setpoint", "/vehicle/local_position_ned", "/vehicle/attitude", "/events", "/plan"]
     with open(path, "rb") as fh:
         for _, ch, msg in make_reader(fh).iter_messages(topics=topics):
             if ch.topic == "/plan":
@@ -53,6 +55,8 @@ def load_flight(path) -> dict:
                 # What was sent; logs that predate `ned.acceleration` sent the reference's (ENU) as is.
                 a = ned.get("acceleration") or [d["acceleration"][1], d["acceleration"][0], -d["acceleration"][2]]
                 sp.append((d["stamp"], *ned["position"], *ned["velocity"], *a, ned["yaw"]))
+            elif ch.topic == "/vehicle/attitude":
+                att.append((d["stamp"], d["yaw"]))
             elif ch.topic == "/events":
                 if d.get("event") == "phase":
                     phases.setdefault(d["to"], d["stamp"])
@@ -81,7 +85,9 @@ def load_flight(path) -> dict:
         clock = lambda t: np.asarray(t, dtype=float)
     veh = np.array([v[:7] for v in veh])
     c0 = float(clock(t0))
-    return {"name": Path(path).name.split(".")[0], "sp_t": (clock(sp[:, 0]) - c0).tolist(), "sp_pos": sp[:, 1:4].tolist(),
+    att = np.array([a for a in att if t0 - 0.5 <= a[0] <= t1]).reshape(-1, 2)
+    return {"yaw_t": (clock(att[:, 0]) - c0).tolist(), "yaw": att[:, 1].tolist(),
+            "name": Path(path).name.split(".")[0], "sp_t": (clock(sp[:, 0]) - c0).tolist(), "sp_pos": sp[:, 1:4].tolist(),
             "sp_vel": sp[:, 4:7].tolist(), "sp_acc": sp[:, 7:10].tolist(), "sp_yaw": sp[:, 10].tolist(),
             "veh_t": (clock(veh[:, 0]) - c0).tolist(), "veh_pos": veh[:, 1:4].tolist(), "veh_vel": veh[:, 4:7].tolist(),
             "replans": [float(clock(t)) - c0 for t in plans if t0 <= t <= t1], "realtime_factor": rtf}
@@ -107,7 +113,7 @@ def replay(trace: dict, params: Params | None = None, record_hz: float = 50.0) -
     veh_t, veh_pos = np.asarray(trace["veh_t"]), np.asarray(trace["veh_pos"])
     replans = sorted(trace.get("replans", []))
     anchor = np.zeros(3)          # emulator - PX4 at the latest replan
-    out_t, out_p, out_v, got = [], [], [], np.zeros((len(sp_t), 3))
+    out_t, out_p, out_v, out_yaw, got = [], [], [], [], np.zeros((len(sp_t), 3))
     every = max(1, int(round(1.0 / (record_hz * dt))))
     n = int(math.ceil(sp_t[-1] / dt))
     j, r = -1, 0
@@ -128,16 +134,34 @@ def replay(trace: dict, params: Params | None = None, record_hz: float = 50.0) -
             out_t.append(t)
             out_p.append(state.pos + offset)
             out_v.append(state.vel.copy())
+            out_yaw.append(float(state.euler[2]))
         fdm.step(ctl.update(state, sp, dt, armed=True, idle=False))
         state = fdm.state()
     return {"veh_t": out_t, "veh_pos": np.array(out_p).tolist(), "veh_vel": np.array(out_v).tolist(),
-            "sp_t": trace["sp_t"], "sp_pos": got.tolist(), "sp_vel": trace["sp_vel"], "sp_acc": trace["sp_acc"]}
+            "yaw_t": out_t, "yaw": out_yaw, "sp_t": trace["sp_t"], "sp_pos": got.tolist(), "sp_vel": trace["sp_vel"],
+            "sp_acc": trace["sp_acc"], "sp_yaw": trace["sp_yaw"]}
 
 
 def stats(run: dict) -> dict:
-    """tracking.py's statistics of one record holding a setpoint stream and a vehicle track."""
-    return tracking_stats(run["sp_t"], run["sp_pos"], run["sp_vel"], run["sp_acc"],
-                          run["veh_t"], run["veh_pos"], run["veh_vel"])
+    """tracking.py's statistics of one record holding a setpoint stream and a vehicle track, and the
+    heading error's p95 (degrees; NaN without a heading log)."""
+    s = tracking_stats(run["sp_t"], run["sp_pos"], run["sp_vel"], run["sp_acc"],
+                       run["veh_t"], run["veh_pos"], run["veh_vel"])
+    s["p95_yaw_error_deg"] = yaw_error_p95(run.get("sp_t"), run.get("sp_yaw"), run.get("yaw_t"), run.get("yaw"))
+    return s
+
+
+def yaw_error_p95(sp_t, sp_yaw, yaw_t, yaw) -> float:
+    """p95 of |heading setpoint held at the time − heading| in degrees, over the stream's span."""
+    if not sp_t or not sp_yaw or not yaw_t or not yaw:
+        return float("nan")
+    sp_t, sp_yaw, yaw_t, yaw = (np.asarray(v, dtype=float) for v in (sp_t, sp_yaw, yaw_t, yaw))
+    inside = (yaw_t >= sp_t[0]) & (yaw_t <= sp_t[-1])
+    if inside.sum() < 10:
+        return float("nan")
+    held = sp_yaw[np.searchsorted(sp_t, yaw_t[inside], side="right") - 1]
+    err = (held - yaw[inside] + math.pi) % (2 * math.pi) - math.pi
+    return float(np.degrees(np.percentile(np.abs(err), 95)))
 
 
 def compare(trace: dict, params: Params | None = None) -> dict:
@@ -146,7 +170,7 @@ def compare(trace: dict, params: Params | None = None) -> dict:
 
 
 KEYS = ("reference_rmse_m", "p95_turn_error_m", "p95_error_m", "lag_s", "p95_cross_track_m", "overshoot_m",
-        "speed_ratio")
+        "speed_ratio", "p95_yaw_error_deg")
 
 
 def report(rows: list[dict], out: Path, command: str) -> dict:
@@ -157,6 +181,9 @@ def report(rows: list[dict], out: Path, command: str) -> dict:
         px4 = np.array([r["px4"][k] for r in rows])
         emu = np.array([r["emulator"][k] for r in rows])
         ok = np.isfinite(px4) & np.isfinite(emu)
+        if not ok.any():
+            summary[k] = {"px4_mean": float("nan"), "emulator_mean": float("nan"), "ratio_of_means": float("nan")}
+            continue
         summary[k] = {"px4_mean": float(px4[ok].mean()), "emulator_mean": float(emu[ok].mean()),
                       "ratio_of_means": float(emu[ok].mean() / px4[ok].mean()) if px4[ok].mean() else float("nan")}
     doc = {"command": command, "clock": "px4",
@@ -166,19 +193,22 @@ def report(rows: list[dict], out: Path, command: str) -> dict:
     (out / "calibration.json").write_text(json.dumps(doc, indent=2))
     lines = [f"Emulator vs real PX4 on the same setpoint streams (`{command}`).", "",
              "| flight | ref RMSE PX4 / emu (m) | p95 turn error PX4 / emu (m) | lag PX4 / emu (s) | "
-             "p95 cross-track PX4 / emu (m) | speed ratio PX4 / emu | PX4 real-time factor |", "|---|---|---|---|---|---|---|"]
+             "p95 cross-track PX4 / emu (m) | speed ratio PX4 / emu | p95 heading error PX4 / emu (°) | "
+             "PX4 real-time factor |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         p, e = r["px4"], r["emulator"]
         lines.append(f"| {r['name']} | {p['reference_rmse_m']:.2f} / {e['reference_rmse_m']:.2f} | "
                      f"{p['p95_turn_error_m']:.2f} / {e['p95_turn_error_m']:.2f} | {p['lag_s']:.2f} / {e['lag_s']:.2f} | "
                      f"{p['p95_cross_track_m']:.2f} / {e['p95_cross_track_m']:.2f} | "
-                     f"{p['speed_ratio']:.2f} / {e['speed_ratio']:.2f} | {_rtf(r)} |")
+                     f"{p['speed_ratio']:.2f} / {e['speed_ratio']:.2f} | "
+                     f"{p['p95_yaw_error_deg']:.0f} / {e['p95_yaw_error_deg']:.0f} | {_rtf(r)} |")
     s = summary
     lines.append(f"| **mean** | {s['reference_rmse_m']['px4_mean']:.2f} / {s['reference_rmse_m']['emulator_mean']:.2f} | "
                  f"{s['p95_turn_error_m']['px4_mean']:.2f} / {s['p95_turn_error_m']['emulator_mean']:.2f} | "
                  f"{s['lag_s']['px4_mean']:.2f} / {s['lag_s']['emulator_mean']:.2f} | "
                  f"{s['p95_cross_track_m']['px4_mean']:.2f} / {s['p95_cross_track_m']['emulator_mean']:.2f} | "
-                 f"{s['speed_ratio']['px4_mean']:.2f} / {s['speed_ratio']['emulator_mean']:.2f} | |")
+                 f"{s['speed_ratio']['px4_mean']:.2f} / {s['speed_ratio']['emulator_mean']:.2f} | "
+                 f"{s['p95_yaw_error_deg']['px4_mean']:.0f} / {s['p95_yaw_error_deg']['emulator_mean']:.0f} | |")
     lines += ["", "Emulator / PX4 ratio of the means: " + ", ".join(
         f"{k} {v['ratio_of_means']:.2f}" for k, v in summary.items())]
     (out / "calibration.md").write_text("\n".join(lines) + "\n")

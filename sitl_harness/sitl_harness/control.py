@@ -204,18 +204,93 @@ def thrust_to_attitude(f, yaw_sp: float) -> np.ndarray:
     return np.column_stack([body_x, body_y, body_z])
 
 
+def _qmul(a, b) -> np.ndarray:
+    """Hamilton product a * b of quaternions (w, x, y, z), PX4's matrix::Quaternion convention."""
+    return np.array([
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ])
+
+
+def _qinv(q) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]]) / float(np.dot(q, q))
+
+
+def _canonical(q) -> np.ndarray:
+    """The quaternion whose first non-zero component is positive (PX4 Quaternion::canonical)."""
+    for v in q:
+        if abs(v) > np.finfo(np.float32).eps:
+            return q * math.copysign(1.0, v)
+    return q
+
+
+def _dcm_to_quat(r) -> np.ndarray:
+    """Rotation matrix -> unit quaternion (w, x, y, z) (PX4 Quaternion(Dcm), Shepperd's method)."""
+    t = np.trace(r)
+    if t > 0.0:
+        s = math.sqrt(t + 1.0)
+        q = np.array([0.5 * s, (r[2, 1] - r[1, 2]) * 0.5 / s, (r[0, 2] - r[2, 0]) * 0.5 / s, (r[1, 0] - r[0, 1]) * 0.5 / s])
+    else:
+        i = int(np.argmax(np.diag(r)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = math.sqrt(r[i, i] - r[j, j] - r[k, k] + 1.0)
+        q = np.zeros(4)
+        q[i + 1] = 0.5 * s
+        q[0] = (r[k, j] - r[j, k]) * 0.5 / s
+        q[j + 1] = (r[j, i] + r[i, j]) * 0.5 / s
+        q[k + 1] = (r[k, i] + r[i, k]) * 0.5 / s
+    return q / np.linalg.norm(q)
+
+
+def _quat_between(src, dst, eps: float = 1e-5) -> np.ndarray:
+    """Shortest rotation taking vector src to dst (PX4 Quaternion(src, dst), 180° corner case included)."""
+    cr = np.cross(src, dst)
+    dt = float(np.dot(src, dst))
+    if np.linalg.norm(cr) < eps and dt < 0:
+        a = np.abs(src)
+        axis = np.eye(3)[0 if a[0] < a[1] and a[0] < a[2] else (1 if a[1] < a[2] and a[1] <= a[0] else 2)]
+        w, cr = 0.0, np.cross(src, axis)
+    else:
+        w = dt + math.sqrt(float(np.dot(src, src)) * float(np.dot(dst, dst)))
+    q = np.array([w, *cr])
+    return q / np.linalg.norm(q)
+
+
+def _dcm_z(q) -> np.ndarray:
+    """Body z axis in the world frame (third column of the rotation matrix of q)."""
+    w, x, y, z = q
+    return np.array([2 * (w * y + x * z), 2 * (y * z - w * x), w * w - x * x - y * y + z * z])
+
+
 class AttitudeControl:
-    """Geometric attitude P with PX4's rate limits; yaw gain reduced by MC_YAW_WEIGHT."""
+    """PX4 v1.16 mc_att_control AttitudeControl::update: roll and pitch first (the tilt from the current
+    to the desired thrust axis), the remaining yaw scaled by MC_YAW_WEIGHT, a quaternion P law with the
+    yaw gain divided by the weight (setProportionalGain), yaw-rate feed-forward, PX4's rate limits.
+
+    Tilt priority matters when the yaw setpoint jumps (a target that doubles back turns it by up to
+    180°): a plain SO(3) error with per-axis gains mixes the yaw error into roll and pitch and tilts
+    the vehicle away from its thrust setpoint, which PX4 never does."""
 
     def __init__(self, cp: ControlParams):
         self.cp = cp
-        self.k = np.array([cp.MC_ROLL_P, cp.MC_PITCH_P, cp.MC_YAW_P * cp.MC_YAW_WEIGHT])
+        self.yaw_w = min(max(cp.MC_YAW_WEIGHT, 0.0), 1.0)
+        self.k = np.array([cp.MC_ROLL_P, cp.MC_PITCH_P, cp.MC_YAW_P / self.yaw_w if self.yaw_w > 1e-4 else cp.MC_YAW_P])
         self.rmax = np.array([cp.MC_ROLLRATE_MAX, cp.MC_PITCHRATE_MAX, cp.MC_YAWRATE_MAX])
 
     def update(self, r, r_sp, yawspeed_ff: float) -> np.ndarray:
-        e = 0.5 * (r_sp.T @ r - r.T @ r_sp)
-        e_r = np.array([e[2, 1], e[0, 2], e[1, 0]])
-        rates = -self.k * e_r
+        q, qd = _dcm_to_quat(r), _dcm_to_quat(r_sp)
+        qd_red = _quat_between(_dcm_z(q), _dcm_z(qd))
+        if abs(qd_red[1]) > 1 - 1e-5 or abs(qd_red[2]) > 1 - 1e-5:
+            qd_red = qd          # thrust exactly opposite: full attitude control gives no yaw input
+        else:
+            qd_red = _qmul(qd_red, q)
+        qd_dyaw = _canonical(_qmul(_qinv(qd_red), qd))
+        c0, c3 = min(max(qd_dyaw[0], -1.0), 1.0), min(max(qd_dyaw[3], -1.0), 1.0)
+        qd = _qmul(qd_red, np.array([math.cos(self.yaw_w * math.acos(c0)), 0.0, 0.0, math.sin(self.yaw_w * math.asin(c3))]))
+        eq = 2.0 * _canonical(_qmul(_qinv(q), qd))[1:]
+        rates = self.k * eq
         # Yaw-rate feed-forward about the world z axis, expressed in body axes.
         rates += r.T @ np.array([0.0, 0.0, yawspeed_ff])
         return np.clip(rates, -self.rmax, self.rmax)

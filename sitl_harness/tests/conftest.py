@@ -4,15 +4,10 @@ from pathlib import Path
 
 import pytest
 
+from sitl_harness.ports import free_port
+
 FIXTURES = Path(__file__).parent / "fixtures"
 
-
-def free_port(kind=socket.SOCK_DGRAM) -> int:
-    s = socket.socket(socket.AF_INET, kind)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class GroundClient:

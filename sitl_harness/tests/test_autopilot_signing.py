@@ -7,7 +7,8 @@ import time
 
 import pytest
 
-from conftest import GroundClient, free_port
+from conftest import GroundClient
+from sitl_harness.ports import free_port
 from sitl_harness.autopilot import Autopilot
 from sitl_harness.mavlink_link import SigningKeyError, load_signing_key, parse_signing_key, signing_timestamp
 

@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 
-from conftest import free_port
+from sitl_harness.ports import free_port
 from sitl_harness.autopilot import Autopilot
 from sitl_harness.external import ExternalVehicle
 

@@ -8,7 +8,7 @@ import asyncio
 
 import pytest
 
-from conftest import free_port
+from sitl_harness.ports import free_port
 
 mavsdk = pytest.importorskip("mavsdk")
 

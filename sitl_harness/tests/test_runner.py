@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import free_port
+from sitl_harness.ports import free_port
 from sitl_harness.runner import RTF_WARN, RunConfig, Runner, realtime_factor
 
 COMPANION = f"{sys.executable} -m sitl_harness.reference_companion"

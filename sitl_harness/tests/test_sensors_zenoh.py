@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import free_port
+from sitl_harness.ports import free_port
 from sitl_harness.lidar import PROFILES, beam_directions, decode_pointcloud, encode_pointcloud, scan
 from sitl_harness.scene import Cylinder, load_scene
 from sitl_harness.target_track import decode_track

@@ -69,6 +69,21 @@ def test_yaw_setpoint_reached():
     assert abs(v.state().euler[2] - 1.2) < 0.05
 
 
+def test_a_yaw_reversal_does_not_tilt_the_vehicle_off_its_path():
+    """PX4 controls roll and pitch before yaw: a 4 m step north while the yaw setpoint turns 170° (a
+    target that doubles back) stays on the north line and within the tilt limit. A per-axis SO(3)
+    attitude error, which the emulator had, drifted 2.3 m east and tilted 66°."""
+    params = Params()
+    v, c, _ = fly(Setpoint.hold([0, 0, -2.5], 0.0), 8.0, params=params)
+    _, _, log = fly(Setpoint.hold([4, 0, -2.5], math.radians(170.0)), 4.0, v, c, params)
+    east = max(abs(s.pos[1]) for s in log)
+    tilt = max(math.acos(min(1.0, math.cos(s.euler[0]) * math.cos(s.euler[1]))) for s in log)
+    assert east < 0.3, f"{east:.2f} m off the north line while turning"
+    assert tilt < params.control.MPC_TILTMAX_AIR + math.radians(6.0), f"tilted {math.degrees(tilt):.0f}°"
+    yaw_err = (v.state().euler[2] - math.radians(170.0) + math.pi) % (2 * math.pi) - math.pi
+    assert abs(yaw_err) < math.radians(5.0), f"yaw {math.degrees(yaw_err):.0f}° off after 4 s"
+
+
 def test_mixer_inverts_allocation_and_saturates():
     af = Params().airframe
     m = Mixer(af)

@@ -1,27 +1,14 @@
 //! Loopback integration: the companion in-process against the fake PX4 peer and a Zenoh publisher
 //! session. Proves the offboard handshake order, planning from Zenoh inputs, bad inputs counted
 //! while streaming continues, and hold when the inputs go stale.
-use fafp_core::mission::Mission;
+mod common;
+
+use common::{free_ports, input_session, loopback_config, mission, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
-use fafp_runtime::config::{CompanionConfig, Overrides};
 use fafp_runtime::fake_autopilot::{intervals, FakeAutopilot, FakeOptions};
 use fafp_runtime::Companion;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use zenoh::Wait;
-
-fn free_udp() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-fn free_tcp() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-fn unix() -> f64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
-}
-
-fn mission() -> Mission {
-    Mission::from_toml(include_str!("../../../mission_configs/id_forest_medium.toml")).unwrap()
-}
 
 fn track(stamp: f64, x: f32) -> Vec<u8> {
     format!(r#"{{"stamp": {stamp}, "frame": "enu", "position": [{x}, 0.0, 2.5], "velocity": [1.0, 0.0, 0.0], "id": 0}}"#).into_bytes()
@@ -29,17 +16,8 @@ fn track(stamp: f64, x: f32) -> Vec<u8> {
 
 #[test]
 fn handshake_follow_bad_inputs_then_stale_hold() {
-    let (mav, zport) = (free_udp(), free_tcp());
-    let mut cfg = CompanionConfig::default()
-        .apply(Overrides {
-            mavlink_url: Some(format!("udpin:127.0.0.1:{mav}")),
-            zenoh_listen: vec![format!("tcp/127.0.0.1:{zport}")],
-            prefix: Some("test/hs".into()),
-            planner: Some("direct-chase".into()),
-            arm: Some(true),
-            ..Default::default()
-        })
-        .unwrap();
+    let (mav, zport) = free_ports();
+    let mut cfg = loopback_config(mav, zport, "test/hs", "direct-chase");
     cfg.offboard.retry_s = 1.0;
     cfg.offboard.stop_hold_s = 0.3;
     let m = mission();
@@ -48,12 +26,7 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
     let comp = Companion::start(cfg, m, planner, predictor).unwrap();
     let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
 
-    let mut zc = zenoh::Config::default();
-    zc.insert_json5("mode", r#""peer""#).unwrap();
-    zc.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    zc.insert_json5("connect/endpoints", &format!(r#"["tcp/127.0.0.1:{zport}"]"#)).unwrap();
-    let z = zenoh::open(zc).wait().unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let z = input_session(zport);
 
     // Wait until following (≤ 8 s), publishing 10 Hz tracks (target 4 m ahead, moving +x) and clouds.
     let t0 = Instant::now();

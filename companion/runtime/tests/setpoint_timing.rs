@@ -4,17 +4,14 @@
 //! measurement behind docs/BENCHMARKS.md "Setpoint timing" (p99 ≤ 2 ms) is ignored by default, run it
 //! with `cargo test --release -p fafp-runtime --test setpoint_timing -- --ignored --nocapture`
 //! (`FAFP_TIMING_S` changes its duration).
-use fafp_core::mission::Mission;
+mod common;
+
+use common::{free_ports, input_session, loopback_config, mission, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
-use fafp_runtime::config::{CompanionConfig, Overrides};
 use fafp_runtime::fake_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
 use fafp_runtime::Companion;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use zenoh::Wait;
-
-fn unix() -> f64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
-}
 
 #[test]
 #[ignore = "60 s measurement; see docs/BENCHMARKS.md"]
@@ -40,30 +37,15 @@ struct Timing {
 
 /// Fly `secs` s of following against the fake autopilot and measure the setpoint intervals.
 fn measure(secs: f64) -> Timing {
-    let mav = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let zport = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let mut cfg = CompanionConfig::default()
-        .apply(Overrides {
-            mavlink_url: Some(format!("udpin:127.0.0.1:{mav}")),
-            zenoh_listen: vec![format!("tcp/127.0.0.1:{zport}")],
-            prefix: Some("timing".into()),
-            planner: Some("future-mpc".into()),
-            arm: Some(true),
-            ..Default::default()
-        })
-        .unwrap();
+    let (mav, zport) = free_ports();
+    let mut cfg = loopback_config(mav, zport, "timing", "future-mpc");
     cfg.planning.period_s = 0.05;
     cfg.offboard.stop_hold_s = 0.0;
-    let m = Mission::from_toml(include_str!("../../../mission_configs/id_forest_medium.toml")).unwrap();
+    let m = mission();
     let planner = fafp_core::planners::make(&cfg.planner).unwrap();
     let comp = Companion::start(cfg, m, planner, Box::new(fafp_core::predictor::ConstantVelocityPredictor::default())).unwrap();
     let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
-    let mut zc = zenoh::Config::default();
-    zc.insert_json5("mode", r#""peer""#).unwrap();
-    zc.insert_json5("scouting/multicast/enabled", "false").unwrap();
-    zc.insert_json5("connect/endpoints", &format!(r#"["tcp/127.0.0.1:{zport}"]"#)).unwrap();
-    let z = zenoh::open(zc).wait().unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    let z = input_session(zport);
     // A ring of pillar points around the UAV so the MPC has obstacles to work on.
     let ring: Vec<[f32; 3]> = (0..400).map(|i| {
         let a = i as f32 * 0.0157 * 4.0;
