@@ -1,23 +1,42 @@
 //! `companion` — the FAFP companion-computer application.
 //!
-//! Subcommands: `scene` (export one benchmark episode as JSON), `bench` (the fixed ID/OOD benchmark),
-//! `plot` (top-view figure of one episode). The binary owns all I/O; planning lives in `fafp-core`.
-mod bench;
-mod calibrate;
-mod clock;
-mod data_cmd;
+//! Flight: `run` (Zenoh inputs → planner → 20 Hz PX4 offboard setpoints, MCAP log), `monitor`, `log`,
+//! `scene`. With the default feature `lab` also the laboratory: `bench` (the fixed ID/OOD benchmark,
+//! its calibration and the paper suite), `plot`, `data` (expert demonstrations), `train` and
+//! `train-predictor`. `cargo build --release -p companion --no-default-features` builds the flight
+//! binary alone (no benchmark, plotting or training code; docs/GUIDE.md, "Deploy on a vehicle").
+//! The binary owns all I/O; planning lives in `fafp-core`.
 mod log_cmd;
+// Both serve the flight commands and the laboratory; parts are unused in a flight-only build.
+#[cfg_attr(not(feature = "lab"), allow(dead_code))]
 mod missions;
-mod paper_report;
-mod paper_suite;
 mod monitor_cmd;
-mod plot;
+#[cfg_attr(not(feature = "lab"), allow(dead_code))]
 mod registry;
-mod report;
 mod run_cmd;
 mod scene_cmd;
+
+#[cfg(feature = "lab")]
+mod bench;
+#[cfg(feature = "lab")]
+mod calibrate;
+#[cfg(feature = "lab")]
+mod clock;
+#[cfg(feature = "lab")]
+mod data_cmd;
+#[cfg(feature = "lab")]
+mod paper_report;
+#[cfg(feature = "lab")]
+mod paper_suite;
+#[cfg(feature = "lab")]
+mod plot;
+#[cfg(feature = "lab")]
+mod report;
+#[cfg(feature = "lab")]
 mod target_tracks;
+#[cfg(feature = "lab")]
 mod train_cmd;
+#[cfg(feature = "lab")]
 mod train_predictor_cmd;
 
 use clap::{Parser, Subcommand};
@@ -33,10 +52,13 @@ struct Cli {
 enum Cmd {
     /// Export one benchmark episode (obstacles, target track, UAV start, surface cloud) as JSON.
     Scene(scene_cmd::SceneArgs),
+    #[cfg(feature = "lab")]
     /// Run the fixed ID/OOD benchmark and write summary.json, tables.md, episodes.csv.
     Bench(bench::BenchArgs),
+    #[cfg(feature = "lab")]
     /// Draw a top view of one episode with each method's executed path (PNG).
     Plot(plot::PlotArgs),
+    #[cfg(feature = "lab")]
     /// Expert demonstrations (RRT*, RRTConnect, BIT*, PRM*) as scene-aligned JSONL for training.
     Data(data_cmd::DataArgs),
     /// Fly: Zenoh inputs → planner → 20 Hz PX4 offboard setpoints over MAVLink, MCAP flight log.
@@ -45,8 +67,10 @@ enum Cmd {
     Log(log_cmd::LogArgs),
     /// Watch a running companion over Zenoh, read-only: status, plan, setpoint, live (or --json).
     Monitor(monitor_cmd::MonitorArgs),
+    #[cfg(feature = "lab")]
     /// Train the flow planner (`planner`: base / v-pred) or the gated future adapter (`adapter`).
     Train(train_cmd::TrainArgs),
+    #[cfg(feature = "lab")]
     /// Train the Mamba target predictor on the expert data and run its quality probe.
     TrainPredictor(train_predictor_cmd::TrainPredictorArgs),
 }
@@ -55,13 +79,18 @@ fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
         Cmd::Scene(a) => scene_cmd::run(a),
+        #[cfg(feature = "lab")]
         Cmd::Bench(a) => bench_cmd(a),
+        #[cfg(feature = "lab")]
         Cmd::Plot(a) => plot::run(a),
+        #[cfg(feature = "lab")]
         Cmd::Data(a) => data_cmd::run(a),
         Cmd::Run(a) => run_cmd::run(a),
         Cmd::Log(a) => log_cmd::run(a),
         Cmd::Monitor(a) => monitor_cmd::run(a),
+        #[cfg(feature = "lab")]
         Cmd::Train(a) => train_cmd::run(a),
+        #[cfg(feature = "lab")]
         Cmd::TrainPredictor(a) => train_predictor_cmd::run(a),
     };
     if let Err(e) = res {
@@ -70,6 +99,7 @@ fn main() {
     }
 }
 
+#[cfg(feature = "lab")]
 /// `companion bench`: the calibration check, a paper suite, or one benchmark run.
 fn bench_cmd(a: bench::BenchArgs) -> anyhow::Result<()> {
     if a.calibrate {
