@@ -10,6 +10,7 @@ use fafp_core::contact_diagnosis::{diagnose, Cause, Contact};
 use fafp_core::metrics::episode_metrics;
 use fafp_core::mission::Mission;
 use fafp_core::rollout::{run_episode, EpisodeContext, RolloutOptions};
+use fafp_core::trail_guide::TrailGuide;
 use fafp_core::scene::{generate_group, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -61,6 +62,11 @@ pub struct BenchArgs {
     /// geometry said clear) or `repair` (the model saw the violation; the repair left it).
     #[arg(long)]
     pub contacts: bool,
+    /// Condition every method on the target's trail while the target is farther than the mission's
+    /// track tolerance and out of sight (`companion run`'s `planning.trail_guide`; not the paper's
+    /// protocol).
+    #[arg(long)]
+    pub trail_guide: bool,
     /// Check the benchmark's calibration criteria instead of comparing methods: runs direct-chase,
     /// follow-prior and future-mpc on every ID and OOD group of the benchmark version --suite names
     /// (v2 unless it starts with `v1`), writes calibration.md / calibration.json beside the usual
@@ -136,7 +142,12 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    let opts = RolloutOptions { future_bias: a.future_bias, record_plans: a.contacts, oracle_futures: a.predictor == registry::ORACLE };
+    let opts = RolloutOptions {
+        future_bias: a.future_bias,
+        record_plans: a.contacts,
+        oracle_futures: a.predictor == registry::ORACLE,
+        trail_guide: None,
+    };
     let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()
         .map(|&(g, e)| -> Result<Vec<(EpisodeRow, Vec<ContactRow>)>> {
@@ -145,6 +156,8 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             let ctx = EpisodeContext::new(scene);
             let predictor = registry::bench_predictor(&a.predictor)?;
             let clock = WallClock::new();
+            let trail_guide = a.trail_guide.then(|| TrailGuide::new(gr.mission.rollout.dt, scene.uav_radius, gr.mission.rollout.track_tolerance));
+            let opts = RolloutOptions { trail_guide, ..opts };
             let mut out = vec![];
             for method in &a.methods {
                 let mut planner = registry::make_planner_with(method, a.noise_scale)?;

@@ -53,6 +53,7 @@ pub fn run(a: &BenchArgs, version: Version) -> Result<()> {
         noise_scale: a.noise_scale,
         contacts: a.contacts,
         calibrate: false,
+        trail_guide: a.trail_guide,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

@@ -33,6 +33,7 @@ pub mod rollout;
 pub mod scene;
 pub mod smoothing;
 pub mod target_path;
+pub mod trail_guide;
 
 pub use error::{CoreError, Result};
 

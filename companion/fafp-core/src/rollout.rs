@@ -11,6 +11,7 @@ use crate::geometry::ObstacleField;
 use crate::mission::Mission;
 use crate::perception::{local_obstacles, PointIndex, Sensor};
 use crate::scene::Scene;
+use crate::trail_guide::{self, TrailGuide};
 use crate::Vec3;
 
 /// UAV kinematic state.
@@ -128,6 +129,9 @@ pub struct RolloutOptions {
     /// Replace the predictor by the target's true future (every hypothesis; the paper's oracle
     /// ablation). The predictor passed in is then unused.
     pub oracle_futures: bool,
+    /// Condition the planner on the target's trail while the target is out of sight
+    /// ([`crate::trail_guide`]; not in the paper's protocol, off by default).
+    pub trail_guide: Option<TrailGuide>,
 }
 
 /// The target's true future as K identical hypotheses (for the oracle ablation).
@@ -221,6 +225,24 @@ pub fn observe(mission: &Mission, uav: &UavState, yaw: f32, target_history_world
         altitude: mission.target.altitude - uav.position.z,
     };
     Observation { frame, history, obstacles, uav: uav_ego, limits }
+}
+
+/// [`observe`] with the trail guide. `trail_world` is the target's trail in the world frame (oldest
+/// → newest at Δt, ending at the current target, at least `rollout.history` samples). Without a
+/// guide, or while the target is in sight of the perceived obstacle points, this is `observe` on
+/// the trail's last `history` samples; otherwise (target hidden and farther than the guide's
+/// `engage`) the history ends at the newest trail sample in sight. Returns the observation and how many samples back its target is (0 = the target now).
+pub fn observe_guided(mission: &Mission, uav: &UavState, yaw: f32, trail_world: &[Vec3], cloud: &PointIndex, guide: Option<&TrailGuide>) -> (Observation, usize) {
+    let n = trail_world.len();
+    let obs = observe(mission, uav, yaw, &trail_world[n.saturating_sub(mission.rollout.history)..], cloud);
+    let Some(g) = guide else { return (obs, 0) };
+    let points: Vec<Vec3> = obs.obstacles.iter().map(|q| obs.frame.point_to_world(q)).collect();
+    let j = g.target_index(trail_world, &uav.position, &points);
+    if j + 1 >= n {
+        return (obs, 0);
+    }
+    let history = trail_guide::history_ending_at(trail_world, j, mission.rollout.history);
+    (observe(mission, uav, yaw, &history, cloud), n - 1 - j)
 }
 
 /// Predict target futures (optionally biased along ego +y) and plan; the plan is validated and in the ego frame.
@@ -331,10 +353,12 @@ pub fn run_episode(
     let mut sensor = Sensor::new(mission);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
-        let (i_now, history_world) = target_history_world(track, t, r.history);
-        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
+        let trail_samples = opts.trail_guide.map_or(r.history, |g| g.samples.max(r.history));
+        let (i_now, trail_world) = target_history_world(track, t, trail_samples);
+        let history_world = &trail_world[trail_samples - r.history..];
+        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, history_world, yaw);
         let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
-        let obs = observe(mission, &uav, yaw, &history_world, cloud);
+        let (obs, _) = observe_guided(mission, &uav, yaw, &trail_world, cloud, opts.trail_guide.as_ref());
         let frame = obs.frame;
         yaw = frame.yaw;
         let oracle = opts.oracle_futures.then(|| OracleFutures((1..=r.horizon).map(|k| frame.point_to_ego(&track.pos(i_now + k))).collect()));

@@ -144,3 +144,33 @@ fn oracle_futures_are_the_targets_true_future() {
     }
     assert!(truth.iter().zip(&cv).any(|(a, b)| (a - b).norm() > 1e-3), "the predictor's futures differ from the truth somewhere");
 }
+
+/// The trail guide: a wall of points at x = 3 from y = −5 to 5 hides the target, which went round
+/// its north end; the guided observation's target is the newest trail sample in sight, by that end.
+#[test]
+fn the_trail_guide_plans_toward_the_last_trail_sample_in_sight() {
+    use fafp_core::perception::PointIndex;
+    use fafp_core::rollout::{observe, observe_guided, UavState};
+    use fafp_core::trail_guide::TrailGuide;
+    let m = mission(0.0);
+    let wall: Vec<[f32; 3]> = (0..=50).flat_map(|i| [2.0, 2.5, 3.0].map(|z| [3.0, -5.0 + 0.2 * i as f32, z])).collect();
+    let cloud = PointIndex::new(&wall);
+    // East along y = 6.5, then south behind the wall to (6, 0), at Δt spacing (1 m per sample).
+    let mut trail: Vec<Vec3> = (0..6).map(|i| Vec3::new(1.0 + i as f32, 6.5, 2.5)).collect();
+    trail.extend((1..=6).map(|i| Vec3::new(6.0, 6.5 - 1.1 * i as f32, 2.5)));
+    let uav = UavState { position: Vec3::new(0.0, 0.0, 2.5), ..Default::default() };
+    let guide = TrailGuide::new(m.rollout.dt, m.uav.radius, 5.0);
+    let recent = &trail[trail.len() - m.rollout.history.min(trail.len())..];
+    let plain = observe(&m, &uav, 0.0, recent, &cloud);
+    let (off, back_off) = observe_guided(&m, &uav, 0.0, &trail, &cloud, None);
+    assert_eq!((off.history.clone(), back_off), (plain.history.clone(), 0), "no guide: the plain observation");
+    let (on, back) = observe_guided(&m, &uav, 0.0, &trail, &cloud, Some(&guide));
+    assert!(back > 0, "the target behind the wall is out of sight");
+    let goal = on.frame.point_to_world(on.history.last().unwrap());
+    assert!(goal.y > 5.0 + guide.clearance, "the guide is past the wall's end: {goal:?}");
+    assert_eq!(on.history.len(), m.rollout.history);
+    // In sight of a target on the near side, the guide changes nothing.
+    let near: Vec<Vec3> = (0..4).map(|i| Vec3::new(-3.0 + 0.5 * i as f32, 1.0, 2.5)).collect();
+    let (g, b) = observe_guided(&m, &uav, 0.0, &near, &cloud, Some(&guide));
+    assert_eq!((g.history, b), (observe(&m, &uav, 0.0, &near, &cloud).history, 0));
+}

@@ -256,6 +256,12 @@ pub struct PlanningCfg {
     /// floor (`fafp_core::smoothing::ease_in`). 0 = stream the plan's own start.
     #[serde(default = "d_ease_in_steps")]
     pub ease_in_steps: usize,
+    /// When the target is farther than the mission's track tolerance (8 m) and an obstacle hides
+    /// it, plan toward the newest sample of its trail (the last 10 s) that is in sight, so the
+    /// vehicle follows the target's way round a wall instead of sliding along it
+    /// (`fafp_core::trail_guide`; `companion bench --trail-guide` measures it).
+    #[serde(default = "d_trail_guide")]
+    pub trail_guide: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -463,6 +469,7 @@ fn d_flight_max_speed() -> f32 { 4.0 }
 fn d_flight_max_accel() -> f32 { 5.0 }
 fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
 fn d_flight_altitude() -> f32 { 2.5 }
+fn d_trail_guide() -> bool { false }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }

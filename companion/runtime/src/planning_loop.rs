@@ -10,9 +10,11 @@ use crate::shared::{lock, Shared};
 use crate::timed_plan::TimedPlan;
 use fafp_core::mission::Mission;
 use fafp_core::perception::PointIndex;
-use fafp_core::rollout::{observe, predict_and_plan, Planner, Predictor, UavState};
+use fafp_core::rollout::{observe_guided, predict_and_plan, Planner, Predictor, UavState};
+use fafp_core::trail_guide::TrailGuide;
 use fafp_core::flow::clearance::{self, Geometry};
 use fafp_core::smoothing::{self, SmoothConfig};
+use fafp_core::error::CoreError;
 use fafp_core::Vec3;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
@@ -30,6 +32,8 @@ pub struct Planning {
     pub smooth: SmoothConfig,
     /// See `PlanningCfg::ease_in_steps` (0 = off).
     pub ease_in_steps: usize,
+    /// See `PlanningCfg::trail_guide` (None = off).
+    pub trail_guide: Option<TrailGuide>,
 }
 
 /// The state a replan starts from: the current plan's state at `now` when the vehicle is within
@@ -40,6 +44,20 @@ pub fn start_state(measured: UavState, planned: Option<UavState>, within: f32) -
         Some(p) if within > 0.0 && (p.position - measured.position).norm() <= within => p,
         _ => measured,
     }
+}
+
+/// A plan whose first `FEASIBLE_PREFIX_STEPS`·K_exec steps (what the vehicle may fly before the
+/// next replan, and the one after if that fails) include a step longer than
+/// `FEASIBLE_SPEED_FACTOR`·max_speed·Δt is rejected as a planner failure: the safety repair can
+/// move a waypoint metres away from where the vehicle is (seen in flight: 5 m in one 0.2 s step
+/// beside a tree), and streaming that makes PX4 fly a long way off the checked path to reach it.
+pub const FEASIBLE_PREFIX_STEPS: usize = 2;
+pub const FEASIBLE_SPEED_FACTOR: f32 = 1.5;
+
+/// The first of the first `steps` steps of `points` (start first) longer than `max_step`, with its
+/// length (pure).
+pub fn infeasible_step(points: &[Vec3], steps: usize, max_step: f32) -> Option<(usize, f32)> {
+    points.windows(2).take(steps).enumerate().map(|(j, w)| (j, (w[1] - w[0]).norm())).find(|&(_, l)| l > max_step)
 }
 
 /// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
@@ -60,6 +78,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     let mut replan_index = 0usize;
     let mut yaw = 0.0f32;
     let mut seq = 0u64;
+    let trail_samples = p.trail_guide.map_or(r.history, |g| g.samples.max(r.history));
     while !shared.shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(10));
         let now = shared.clock.now();
@@ -67,7 +86,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             let inp = lock(&shared.inputs);
             match inp.staleness(now) {
                 Some(s) => (Some(s), None, vec![]),
-                None => (None, inp.history(r.history, r.dt), inp.recent_points(now)),
+                None => (None, inp.history(trail_samples, r.dt), inp.recent_points(now)),
             }
         };
         if stale.is_some() {
@@ -95,32 +114,41 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             .map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
         let uav = start_state(UavState { position, velocity, acceleration }, planned, p.replan_from_plan_within_m);
         let index = PointIndex::new(&points);
-        let obs = observe(&p.mission, &uav, yaw, &history, &index);
+        let (obs, guide_back) = observe_guided(&p.mission, &uav, yaw, &history, &index, p.trail_guide.as_ref());
         let started = Instant::now();
         let result = predict_and_plan(&p.mission, &obs, p.planner.as_mut(), p.predictor.as_ref(), replan_index, 0.0);
         let latency = started.elapsed().as_secs_f64();
         replan_index += 1;
         last_plan_at = Some(now);
+        // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
+        let result = result.and_then(|ego| {
+            // The obstacle model is built only when easing or smoothing will read it.
+            let ego = if p.ease_in_steps > 0 || p.smooth.iterations > 0 {
+                let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
+                let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
+                smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
+            } else {
+                ego
+            };
+            let mut pts = Vec::with_capacity(ego.len() + 1);
+            pts.push(uav.position);
+            pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
+            let max_step = FEASIBLE_SPEED_FACTOR * p.mission.uav.max_speed * r.dt;
+            match infeasible_step(&pts, FEASIBLE_PREFIX_STEPS * r.k_exec, max_step) {
+                Some((j, len)) => Err(CoreError::InvalidPlan(format!("step {j} of the plan is {len:.2} m in {} s (at most {max_step:.2} m)", r.dt))),
+                None => Ok(pts),
+            }
+        });
         let mut rep = lock(&shared.report);
         rep.replans += 1;
+        rep.trail_guided += u64::from(guide_back > 0);
         rep.last_latency_s = latency;
         rep.max_latency_s = rep.max_latency_s.max(latency);
         rep.sum_latency_s += latency;
         match result {
-            Ok(ego) => {
+            Ok(pts) => {
                 drop(rep);
-                // The obstacle model is built only when easing or smoothing will read it.
-                let ego = if p.ease_in_steps > 0 || p.smooth.iterations > 0 {
-                    let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
-                    let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
-                    smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
-                } else {
-                    ego
-                };
                 seq += 1;
-                let mut pts = Vec::with_capacity(ego.len() + 1);
-                pts.push(uav.position);
-                pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
                 let plan = TimedPlan { seq, t0: now, dt: r.dt as f64, points: pts, latency_s: latency };
                 let bytes = encode_plan(&plan);
                 *lock(&shared.plan) = Some(Arc::new(plan));
@@ -152,6 +180,20 @@ mod tests {
         assert!(due(Some(0.8), true, 0.8, 0.2));
         assert!(due(Some(0.25), false, 0.8, 0.2), "sooner when no valid plan");
         assert!(!due(Some(0.1), false, 0.8, 0.2));
+    }
+
+    #[test]
+    fn a_plan_that_jumps_is_infeasible() {
+        let line: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.5 * i as f32, 0.0, 2.5)).collect();
+        assert_eq!(infeasible_step(&line, 8, 0.6), None);
+        let mut jump = line.clone();
+        jump[1] = Vec3::new(-4.0, -3.0, 2.5);
+        let (j, l) = infeasible_step(&jump, 8, 0.6).unwrap();
+        assert_eq!(j, 0);
+        assert!((l - 5.0).abs() < 1e-4);
+        let mut late = line;
+        late[9].x += 3.0;
+        assert_eq!(infeasible_step(&late, 8, 0.6), None, "past the checked prefix");
     }
 
     #[test]

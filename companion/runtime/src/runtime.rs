@@ -20,6 +20,7 @@ use crate::mcap_log::{self, LogCounts, LogHandle, LogSender, Topic};
 use crate::planning_loop::{self, Planning};
 use crate::shared::{lock, Report, Shared};
 use crate::{monitor, streamer, zenoh_io};
+use fafp_core::trail_guide::TrailGuide;
 use fafp_core::mission::Mission;
 use fafp_core::flow::rsepss::RsepssConfig;
 use fafp_core::rollout::{Planner, Predictor};
@@ -57,11 +58,13 @@ impl Companion {
         let link = Arc::new(Link::open(&cfg.mavlink, Duration::from_millis(100))?);
         let session = zenoh_io::open(&cfg.zenoh)?;
         let r = &mission.rollout;
+        let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, mission.uav.radius, r.track_tolerance));
+        let trail_samples = trail_guide.map_or(r.history, |g| g.samples.max(r.history));
         let shared = Arc::new(Shared {
             clock: UnixClock::new(),
             frames: Frames::new(cfg.home_enu),
             vehicle: Mutex::new(Default::default()),
-            inputs: Mutex::new(InputStore::new(cfg.inputs.clone(), r.history, r.dt).keep_points_s(cfg.collision_prevention.memory_s)),
+            inputs: Mutex::new(InputStore::new(cfg.inputs.clone(), trail_samples, r.dt).keep_points_s(cfg.collision_prevention.memory_s)),
             plan: Mutex::new(None),
             report: Mutex::new(Report { phase: "wait_autopilot", ..Default::default() }),
             stop: Arc::new(AtomicBool::new(false)),
@@ -92,6 +95,7 @@ impl Companion {
                 ..Default::default()
             },
             ease_in_steps: cfg.planning.ease_in_steps,
+            trail_guide,
         };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));

@@ -31,6 +31,8 @@ pub struct Report {
     pub mavlink_rx_errors: u64,
     pub replans: u64,
     pub planner_failures: u64,
+    /// Replans that planned toward the target's trail because the target was out of sight.
+    pub trail_guided: u64,
     pub last_planner_error: Option<String>,
     pub last_latency_s: f64,
     pub max_latency_s: f64,
