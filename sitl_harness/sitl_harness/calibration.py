@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .control import MulticopterController, Setpoint
+from .frames import wrap_pi
 from .params import Params
 from .tracking import tracking_stats
 from .vehicle import QuadFDM
@@ -160,7 +161,7 @@ def yaw_error_p95(sp_t, sp_yaw, yaw_t, yaw) -> float:
     if inside.sum() < 10:
         return float("nan")
     held = sp_yaw[np.searchsorted(sp_t, yaw_t[inside], side="right") - 1]
-    err = (held - yaw[inside] + math.pi) % (2 * math.pi) - math.pi
+    err = wrap_pi(held - yaw[inside])
     return float(np.degrees(np.percentile(np.abs(err), 95)))
 
 

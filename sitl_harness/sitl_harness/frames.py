@@ -36,7 +36,8 @@ def yaw_ned_to_enu(yaw: float) -> float:
     return wrap_pi(math.pi / 2 - yaw)
 
 
-def wrap_pi(a: float) -> float:
+def wrap_pi(a):
+    """An angle (rad; a float or a numpy array, elementwise) wrapped to [−π, π)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sitl_harness.control import Mixer, MulticopterController, Setpoint, allocation_matrix
+from sitl_harness.frames import wrap_pi
 from sitl_harness.params import Params
 from sitl_harness.vehicle import QuadFDM
 
@@ -80,7 +81,7 @@ def test_a_yaw_reversal_does_not_tilt_the_vehicle_off_its_path():
     tilt = max(math.acos(min(1.0, math.cos(s.euler[0]) * math.cos(s.euler[1]))) for s in log)
     assert east < 0.3, f"{east:.2f} m off the north line while turning"
     assert tilt < params.control.MPC_TILTMAX_AIR + math.radians(6.0), f"tilted {math.degrees(tilt):.0f}°"
-    yaw_err = (v.state().euler[2] - math.radians(170.0) + math.pi) % (2 * math.pi) - math.pi
+    yaw_err = wrap_pi(v.state().euler[2] - math.radians(170.0))
     assert abs(yaw_err) < math.radians(5.0), f"yaw {math.degrees(yaw_err):.0f}° off after 4 s"
 
 
