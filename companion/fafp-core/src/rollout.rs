@@ -353,7 +353,7 @@ pub fn run_episode(
     let mut sensor = Sensor::new(mission);
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
-        let trail_samples = opts.trail_guide.map_or(r.history, |g| g.samples.max(r.history));
+        let trail_samples = trail_guide::samples_kept(opts.trail_guide.as_ref(), r.history);
         let (i_now, trail_world) = target_history_world(track, t, trail_samples);
         let history_world = &trail_world[trail_samples - r.history..];
         let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, history_world, yaw);

@@ -46,6 +46,12 @@ impl TrailGuide {
     }
 }
 
+/// How many target samples a caller keeps: `history` without a guide, at least the guide's trail
+/// with one.
+pub fn samples_kept(guide: Option<&TrailGuide>, history: usize) -> usize {
+    guide.map_or(history, |g| g.samples.max(history))
+}
+
 /// Trail length (s) kept by [`TrailGuide::new`].
 pub const TRAIL_S: f32 = 10.0;
 /// Clearance beyond the UAV radius that a chord must keep to count as "in sight" (m).

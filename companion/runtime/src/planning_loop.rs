@@ -78,7 +78,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     let mut replan_index = 0usize;
     let mut yaw = 0.0f32;
     let mut seq = 0u64;
-    let trail_samples = p.trail_guide.map_or(r.history, |g| g.samples.max(r.history));
+    let trail_samples = fafp_core::trail_guide::samples_kept(p.trail_guide.as_ref(), r.history);
     while !shared.shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(10));
         let now = shared.clock.now();

@@ -59,7 +59,7 @@ impl Companion {
         let session = zenoh_io::open(&cfg.zenoh)?;
         let r = &mission.rollout;
         let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, mission.uav.radius, r.track_tolerance));
-        let trail_samples = trail_guide.map_or(r.history, |g| g.samples.max(r.history));
+        let trail_samples = fafp_core::trail_guide::samples_kept(trail_guide.as_ref(), r.history);
         let shared = Arc::new(Shared {
             clock: UnixClock::new(),
             frames: Frames::new(cfg.home_enu),
