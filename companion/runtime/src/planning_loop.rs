@@ -34,6 +34,9 @@ pub struct Planning {
     pub ease_in_steps: usize,
     /// See `PlanningCfg::trail_guide` (None = off).
     pub trail_guide: Option<TrailGuide>,
+    /// The setpoint clamp's geofence box (scene ENU, the altitude band in z): a plan's checked
+    /// prefix must not head out of it ([`leaves_fence`]).
+    pub fence: (Vec3, Vec3),
 }
 
 /// The state a replan starts from: the current plan's state at `now` when the vehicle is within
@@ -58,6 +61,26 @@ pub const FEASIBLE_SPEED_FACTOR: f32 = 1.5;
 /// length (pure).
 pub fn infeasible_step(points: &[Vec3], steps: usize, max_step: f32) -> Option<(usize, f32)> {
     points.windows(2).take(steps).enumerate().map(|(j, w)| (j, (w[1] - w[0]).norm())).find(|&(_, l)| l > max_step)
+}
+
+/// A plan whose checked prefix goes farther outside the geofence box (the altitude band included)
+/// than its start point by more than this (m) is rejected as a planner failure.
+pub const FENCE_TOLERANCE_M: f32 = 0.05;
+
+/// How far `p` lies outside the box [`lo`, `hi`] (m; 0 inside) (pure).
+pub fn fence_excursion(p: &Vec3, lo: &Vec3, hi: &Vec3) -> f32 {
+    ((lo - p).sup(&Vec3::zeros()) + (p - hi).sup(&Vec3::zeros())).norm()
+}
+
+/// The first of the first `steps` waypoints after the start (`points[0]`) that lies more than
+/// `FENCE_TOLERANCE_M` farther outside the box than the start, with its excursion (pure). A plan
+/// may start outside (a vehicle pushed out of the band) as long as it does not head farther out:
+/// in flight through PX4, a vehicle sinking below its setpoint got plans that dived through the
+/// band's floor toward the ground, and the clamp alone then held it at the floor of an altitude
+/// that PX4's own height estimate had already placed 0.8 m too high.
+pub fn leaves_fence(points: &[Vec3], steps: usize, lo: &Vec3, hi: &Vec3) -> Option<(usize, f32)> {
+    let start = fence_excursion(points.first()?, lo, hi);
+    points.iter().enumerate().skip(1).take(steps).map(|(j, q)| (j, fence_excursion(q, lo, hi))).find(|&(_, e)| e > start + FENCE_TOLERANCE_M)
 }
 
 /// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
@@ -134,8 +157,12 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             pts.push(uav.position);
             pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
             let max_step = FEASIBLE_SPEED_FACTOR * p.mission.uav.max_speed * r.dt;
-            match infeasible_step(&pts, FEASIBLE_PREFIX_STEPS * r.k_exec, max_step) {
-                Some((j, len)) => Err(CoreError::InvalidPlan(format!("step {j} of the plan is {len:.2} m in {} s (at most {max_step:.2} m)", r.dt))),
+            let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
+            if let Some((j, len)) = infeasible_step(&pts, steps, max_step) {
+                return Err(CoreError::InvalidPlan(format!("step {j} of the plan is {len:.2} m in {} s (at most {max_step:.2} m)", r.dt)));
+            }
+            match leaves_fence(&pts, steps, &p.fence.0, &p.fence.1) {
+                Some((j, out)) => Err(CoreError::InvalidPlan(format!("waypoint {j} of the plan is {out:.2} m outside the geofence (z {:.2} m)", pts[j].z))),
                 None => Ok(pts),
             }
         });
@@ -194,6 +221,27 @@ mod tests {
         let mut late = line;
         late[9].x += 3.0;
         assert_eq!(infeasible_step(&late, 8, 0.6), None, "past the checked prefix");
+    }
+
+    #[test]
+    fn a_plan_that_heads_out_of_the_fence_is_rejected() {
+        let (lo, hi) = (Vec3::new(-10.0, -10.0, 1.0), Vec3::new(10.0, 10.0, 6.0));
+        assert_eq!(fence_excursion(&Vec3::new(0.0, 0.0, 2.5), &lo, &hi), 0.0);
+        assert!((fence_excursion(&Vec3::new(13.0, 0.0, -3.0), &lo, &hi) - 5.0).abs() < 1e-5);
+        let level: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.5 * i as f32, 0.0, 2.5)).collect();
+        assert_eq!(leaves_fence(&level, 8, &lo, &hi), None);
+        // The dive seen through PX4: from 1.6 m through the 1 m floor toward the ground.
+        let dive: Vec<Vec3> = [1.6, 1.45, 1.25, 1.01, 0.74, 0.52, 0.62].iter().enumerate().map(|(i, z)| Vec3::new(0.5 * i as f32, 0.0, *z)).collect();
+        let (j, out) = leaves_fence(&dive, 8, &lo, &hi).unwrap();
+        assert_eq!(j, 4);
+        assert!((out - 0.26).abs() < 1e-4, "{out}");
+        // Starting below the floor is allowed while the plan climbs back (or holds within tolerance).
+        let climb: Vec<Vec3> = [0.8, 0.78, 0.9, 1.1, 1.4].iter().enumerate().map(|(i, z)| Vec3::new(0.5 * i as f32, 0.0, *z)).collect();
+        assert_eq!(leaves_fence(&climb, 8, &lo, &hi), None);
+        let mut late = level;
+        late[9].z = 0.0;
+        assert_eq!(leaves_fence(&late, 8, &lo, &hi), None, "past the checked prefix");
+        assert_eq!(leaves_fence(&[], 8, &lo, &hi), None);
     }
 
     #[test]

@@ -96,6 +96,10 @@ impl Companion {
             },
             ease_in_steps: cfg.planning.ease_in_steps,
             trail_guide,
+            fence: {
+                let c = streamer::clamp_limits(&cfg.setpoint, &mission);
+                (c.box_min, c.box_max)
+            },
         };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));
