@@ -26,15 +26,16 @@ def closest_approach(run: Path) -> tuple[bool, float] | None:
     with open(run / "truth.mcap", "rb") as f:
         for _, ch, msg in make_reader(f).iter_messages(topics=list(data)):
             d = json.loads(msg.data)
-            if None not in d["position"]:
+            # The vehicle's own samples from the episode start only (before it, it rests on the ground).
+            if None not in d["position"] and (ch.topic != "/truth/uav" or (d.get("t") is not None and d["t"] >= 0)):
                 data[ch.topic].append((msg.log_time / 1e9, d["position"]))
     if not data["/truth/uav"] or not data["/setpoint"]:
         return None
     tu, pu = (np.array(x) for x in zip(*data["/truth/uav"]))
     ts, ps = (np.array(x) for x in zip(*data["/setpoint"]))
-    i = int(np.argmin(clearance(sc, pu)))
+    i = int(np.argmin(clearance(sc, pu, ground=True)))
     j = int(np.argmin(abs(ts - tu[i])))
-    return bool(clearance(sc, ps[j:j + 1])[0] >= sc.uav_radius), float(np.linalg.norm(pu[i] - ps[j]))
+    return bool(clearance(sc, ps[j:j + 1], ground=True)[0] >= sc.uav_radius), float(np.linalg.norm(pu[i] - ps[j]))
 
 
 def main(argv=None) -> int:

@@ -305,10 +305,13 @@ class RateControl:
         self.j = np.array(af.inertia, dtype=float)
         self.integ = np.zeros(3)
         self._prev = None
+        self.yaw_tau = 1.0 / (2.0 * math.pi * cp.MC_YAW_TQ_CUTOFF) if cp.MC_YAW_TQ_CUTOFF > 0 else 0.0
+        self._yaw_out = None
 
     def reset(self) -> None:
         self.integ[:] = 0.0
         self._prev = None
+        self._yaw_out = None
 
     def update(self, rates, rates_sp, dt: float, integrate: bool = True) -> np.ndarray:
         err = rates_sp - rates
@@ -317,6 +320,11 @@ class RateControl:
         if integrate:
             self.integ = np.clip(self.integ + self.ki * err * dt, -self.ilim, self.ilim)
         alpha = self.kp * err + self.integ - self.kd * d
+        if self.yaw_tau > 0 and dt > 0:
+            # PX4's AlphaFilter on the yaw torque setpoint (MC_YAW_TQ_CUTOFF).
+            y = alpha[2] if self._yaw_out is None else self._yaw_out + dt / (dt + self.yaw_tau) * (alpha[2] - self._yaw_out)
+            self._yaw_out = y
+            alpha[2] = y
         return self.j * alpha + np.cross(rates, self.j * rates)
 
 

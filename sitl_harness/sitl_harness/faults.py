@@ -90,7 +90,7 @@ def _collisions(runner, t_from: float, t_to: float) -> dict:
     if not sel:
         return {"samples": 0, "collisions": 0, "min_clearance_m": None}
     pos = np.array([ned_to_enu(s.pos, scene.home_enu) for s in sel])
-    c = clearance(scene, pos)
+    c = clearance(scene, pos, ground=True)
     return {"samples": len(sel), "collisions": int((c < scene.uav_radius).sum()),
             "min_clearance_m": round(float(c.min()), 3) if np.isfinite(c.min()) else None}
 

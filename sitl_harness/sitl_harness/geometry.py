@@ -28,10 +28,16 @@ def _sphere_sdf(p, s) -> np.ndarray:
     return np.linalg.norm(p - s.center, axis=1) - s.radius
 
 
-def clearance(scene, points) -> np.ndarray:
-    """Signed distance from each point (N, 3) to the nearest obstacle surface (inf if none)."""
+# The ground in the scene frame: the vehicle boots on it below uav_start (Scene.home_enu).
+GROUND_Z = 0.0
+
+
+def clearance(scene, points, ground: bool = False) -> np.ndarray:
+    """Signed distance from each point (N, 3) to the nearest obstacle surface (inf if none); with
+    `ground`, the ground (z = GROUND_Z) counts as one: the flight metrics judge a vehicle that sinks
+    onto it (PX4's height estimate can sit 0.9 m above the truth) as a contact."""
     p = np.atleast_2d(np.asarray(points, dtype=float))
-    best = np.full(len(p), np.inf)
+    best = np.full(len(p), np.inf) if not ground else p[:, 2] - GROUND_Z
     for c in scene.cylinders:
         best = np.minimum(best, _cylinder_sdf(p, c))
     for b in scene.boxes:

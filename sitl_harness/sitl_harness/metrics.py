@@ -2,8 +2,8 @@
 
 Samples t_k = k*dt, k = 1..T, T = replans*k_exec (rollout time, t = 0 at episode start).
 - d_k: distance from the vehicle to the ground-truth target at t_k (3-D).
-- h_k: 1 if the vehicle sphere (radius uav_radius) touched true geometry anywhere in
-  ((k-1)dt, k dt], checked densely along the recorded true path (<= 2 cm spacing).
+- h_k: 1 if the vehicle sphere (radius uav_radius) touched true geometry (the obstacles or the
+  ground) anywhere in ((k-1)dt, k dt], checked densely along the recorded true path (<= 2 cm spacing).
 - s_k = (1 - h_k) * 1{d_k <= r};  STT@r = mean_k s_k;  STR@r = 1{sum h = 0} * 1{d_T <= r}.
 - CR = 1 if any h_k (episode collision), with the per-sample collision fraction alongside.
 - reference RMSE: latest commanded position setpoint (at or before t_k) vs the vehicle position in the
@@ -47,7 +47,7 @@ def compute_metrics(scene, truth_t, truth_p, sp_t=(), sp_p=(), radius: float = 8
         inside = (truth_t > edges[k]) & (truth_t < edges[k + 1])
         seg_t = np.concatenate([[edges[k]], truth_t[inside], [edges[k + 1]]])
         path = densify(_interp(seg_t, truth_t, truth_p), 0.02)
-        c = clearance(scene, path)
+        c = clearance(scene, path, ground=True)
         if len(c):
             cmin = float(c.min())
             min_clear = min(min_clear, cmin)

@@ -89,6 +89,9 @@ class ControlParams:
     RATE_I: tuple = (22.6, 22.6, 1.33)
     RATE_D: tuple = (0.34, 0.34, 0.0)
     RATE_I_LIM: tuple = (34.0, 34.0, 4.0)  # rad/s^2 integrator clamp
+    # PX4's first-order low-pass on the yaw torque setpoint (MC_YAW_TQ_CUTOFF, Hz; 0 = off): part of
+    # why real PX4's heading lags its setpoint.
+    MC_YAW_TQ_CUTOFF: float = 2.0
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,14 @@ def test_dense_collision_between_sparse_samples(scene):
     assert m["min_clearance_m"] == pytest.approx(-0.4, abs=0.02)
 
 
+def test_sinking_onto_the_ground_is_a_contact(scene):
+    # Level beside the target, then down to 0.1 m (the radius is 0.25) over open ground by t = 4.
+    m = compute_metrics(scene, [0.0, 2.0, 4.0], [[2.0, -2.0, 2.5], [4.0, -2.0, 2.5], [6.0, -2.0, 0.1]])
+    assert m["cr"] == 1.0 and m["str@8"] == 0.0
+    assert m["min_clearance_m"] == pytest.approx(0.1, abs=0.01)
+    assert 0 < m["collision_fraction"] < 0.5       # only the last part of the descent
+
+
 def test_reference_rmse_uses_latest_setpoint(scene):
     t = np.array([-1.0, 5.0])
     p = np.array([[0.0, 0, 2.5], [0.0, 0, 2.5]])

@@ -21,10 +21,22 @@
 //!   acceleration toward n is dropped, and the latter adds `brake_gain`·excess along −n (PX4's
 //!   velocity loop alone brakes at only MPC_XY_VEL_P_ACC = 1.8 m/s² per m/s).
 //!
+//! The normals are horizontal (the distance stays the point's own), so the vertical setpoint is
+//! never touched.
+//!
 //! Nothing changes where no plane binds. Motion along a wall is not limited (one plane, its foot);
 //! passing a tree limits the radial part of the approach before the closest point. An obstacle that
 //! enters `range` while the vehicle approaches faster than v_allow there (3.1 m/s with the defaults)
-//! gets the braking term at once. The position gain is applied in 3-D (PX4's MPC_Z_P is 1.0, close).
+//! gets the braking term at once. The normals are horizontal, so only MPC_XY_P matters.
+//!
+//! **Unseen space is not free.** The forward lidar sees `sensor_half_fov` either side of the
+//! heading, and PX4 turns the heading slower than the vehicle can change direction (through real
+//! PX4 the vehicle flew > 45° off its heading 2.4× as often as on the emulator, and contacts came
+//! from there: overshooting a target that doubled back, into a tree no scan had covered). So where
+//! the commanded horizontal velocity points into space that no scan of the last `memory_s` looked
+//! at (within its half-FOV and range, out to the stopping distance from the commanded speed), the
+//! first unseen point along it acts as one more plane: approach toward it is limited like approach toward an obstacle there. Flying
+//! where the sensor has looked (ahead, or back along the way it came) is not limited.
 use fafp_core::Vec3;
 
 /// Settings (`[collision_prevention]` in companion.toml).
@@ -47,6 +59,10 @@ pub struct CpParams {
     /// The position setpoint moves back by at most this much along one obstacle's normal (m): a
     /// vehicle far behind its plan gets a bounded correction, not a jump of metres.
     pub max_shift: f32,
+    /// Half the sensor's horizontal field of view (rad); ≤ 0 or ≥ π: no unseen-space limit.
+    pub sensor_half_fov: f32,
+    /// How far along the commanded direction space must have been seen (m).
+    pub sensor_range: f32,
 }
 
 /// What the filter did on one setpoint (counted in the status, logged with the setpoint).
@@ -72,6 +88,34 @@ const MAX_PASSES: usize = 4;
 /// See [`constraints`] (m).
 const PLANE_TOLERANCE: f32 = 0.15;
 
+/// Step (m) of the samples along the commanded direction in [`seen_distance`].
+const SEEN_STEP: f32 = 0.25;
+/// Below this horizontal commanded speed (m/s) the unseen-space limit does not apply.
+const SEEN_MIN_SPEED: f32 = 0.3;
+
+/// Distance from `p` along the horizontal unit direction `d` to the first sample (every
+/// `SEEN_STEP`, out to `horizon`) that no scan (sensor position, heading) had within `half_fov` of
+/// its heading and `range` of its position; ∞ when all are seen. Occlusion is not modelled: the
+/// obstacles in view are the planes.
+pub fn seen_distance(p: &Vec3, d: &Vec3, scans: &[(Vec3, f32)], half_fov: f32, range: f32, horizon: f32) -> f32 {
+    let cos_half = half_fov.cos();
+    let dirs: Vec<(f32, f32, f32, f32)> = scans.iter().map(|(c, h)| (c.x, c.y, h.cos(), h.sin())).collect();
+    let n = (horizon.min(range) / SEEN_STEP).ceil() as usize;
+    for k in 1..=n {
+        let s = k as f32 * SEEN_STEP;
+        let (qx, qy) = (p.x + d.x * s, p.y + d.y * s);
+        let seen = dirs.iter().any(|&(cx, cy, hc, hs)| {
+            let (dx, dy) = (qx - cx, qy - cy);
+            let r = (dx * dx + dy * dy).sqrt();
+            r <= range && (r < 1e-3 || dx * hc + dy * hs >= cos_half * r)
+        });
+        if !seen {
+            return s - SEEN_STEP;
+        }
+    }
+    f32::INFINITY
+}
+
 /// The approach speed from which a vehicle still stops within `h` (m) after `delay` (s) at
 /// deceleration `a`; 0 inside the stop distance (h ≤ 0). Never negative: pushing the vehicle away
 /// from an obstacle it sees could fly it backwards into one its forward sensor has not seen.
@@ -87,10 +131,18 @@ pub fn allowed_approach_speed(h: f32, a: f32, delay: f32) -> f32 {
 /// point behind a plane already made is dropped (the rest of that tree or wall), and the nearest
 /// point left makes the next — the convex safe region of safe-flight-corridor planners. So a wall
 /// alongside gives one plane, its foot, and motion along it is free.
+///
+/// Each normal is the horizontal direction to its point (the distance stays the point's own), so the
+/// filter changes only horizontal motion. The scenes' walls and trees are vertical, and a lidar with
+/// a few elevation rows samples a wall close by only above or below the vehicle: a 3-D normal toward
+/// such a point tilts up to 50°, and removing the approach along it pushed the vehicle down (through
+/// real PX4, at 7 m/s, into the ground). What lies above or below is the planner's and the altitude
+/// band's; a point straight above or below makes no plane.
 fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
     let mut near: Vec<(f32, Vec3)> = points.iter().filter_map(|q| {
         let d = (q - p).norm();
-        (d <= range && d > 1e-4).then_some((d, *q))
+        let h = (q.x - p.x).hypot(q.y - p.y);
+        (d <= range && h > 1e-4).then_some((d, *q))
     }).collect();
     near.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut planes: Vec<(f32, Vec3, Vec3)> = vec![];
@@ -99,7 +151,8 @@ fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
         // of the remembered points (`memory_s`) would otherwise cut a wall alongside into
         // slanted planes.
         if planes.iter().all(|(_, n, q0)| n.dot(&(q - q0)) < -PLANE_TOLERANCE) {
-            planes.push((d, (q - p) / d, q));
+            let n = Vec3::new(q.x - p.x, q.y - p.y, 0.0);
+            planes.push((d, n / n.norm(), q));
             if planes.len() == MAX_PLANES {
                 break;
             }
@@ -109,10 +162,12 @@ fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
 }
 
 /// Filters one setpoint (`position`, `velocity`, `acceleration`, scene ENU) against the obstacle
-/// points near the vehicle at `p` moving at `v`. Returns the new (position, velocity,
-/// acceleration) and what was done. A non-finite position passes unfiltered to the clamp after
-/// this, which holds; non-finite velocity or acceleration feed-forwards become zero.
-pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[Vec3]) -> ((Vec3, Vec3, Vec3), CpReport) {
+/// points near the vehicle at `p` moving at `v`, and, with `scans` (sensor position, heading of
+/// each recent cloud) and a sensor FOV set, against the unseen space ahead of the commanded
+/// velocity. Returns the new (position, velocity, acceleration) and what was done. A non-finite
+/// position passes unfiltered to the clamp after this, which holds; non-finite velocity or
+/// acceleration feed-forwards become zero.
+pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[Vec3], scans: Option<&[(Vec3, f32)]>) -> ((Vec3, Vec3, Vec3), CpReport) {
     let finite = |x: &Vec3| x.iter().all(|e| e.is_finite());
     // A non-finite position goes on to the clamp (which holds); non-finite feed-forwards are dropped.
     let (mut pos, mut vel, mut acc) = sp;
@@ -122,9 +177,25 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
     if !finite(&acc) {
         acc = Vec3::zeros();
     }
-    let cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range) } else { vec![] };
+    let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range) } else { vec![] };
     let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.0) };
     let kp = c.position_gain.max(1e-3);
+    if let Some(scans) = scans.filter(|_| c.sensor_half_fov > 0.0 && c.sensor_half_fov < std::f32::consts::PI) {
+        // The unseen frontier along the commanded horizontal velocity is one more plane.
+        let u = vel + (pos - p) * kp;
+        let uh = Vec3::new(u.x, u.y, 0.0);
+        if finite(&p) && finite(&pos) && uh.norm() > SEEN_MIN_SPEED {
+            let (speed, d) = (uh.norm(), uh / uh.norm());
+            // Out to where the vehicle could still stop from this speed (past that the limit cannot
+            // bind), but not within 1 m of the sensor's range: how fast to fly toward what it is
+            // looking at is the planner's business, and the newest scan is up to 0.1 s behind.
+            let need = c.radius + c.min_clearance + speed * c.delay_s + speed * speed / (2.0 * c.brake_accel.max(1e-3));
+            let s = seen_distance(&p, &d, scans, c.sensor_half_fov, c.sensor_range, need.min(c.sensor_range - 1.0));
+            if s.is_finite() {
+                cons.push((s, d));
+            }
+        }
+    }
     let stop = c.radius + c.min_clearance;
     // Repeated until no plane has excess (a correction along one normal can raise the approach on a
     // plane at an obtuse angle to it); bounded, since each pass only removes approach.
@@ -169,7 +240,7 @@ mod tests {
     use super::*;
 
     fn params() -> CpParams {
-        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0 }
+        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0, sensor_half_fov: 0.0, sensor_range: 8.0 }
     }
 
     /// A wall of points at x = `x`, spanning y and z around the vehicle.
@@ -196,13 +267,13 @@ mod tests {
     #[test]
     fn open_space_and_motion_along_a_wall_pass_unchanged() {
         let sp = (Vec3::new(0.5, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
-        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &[]);
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &[], None);
         assert_eq!(out, sp);
         assert!(!r.active && r.nearest.is_infinite());
         // A wall 1 m to the side (y = 1): flying along it at 3 m/s is not limited.
         let side: Vec<Vec3> = wall(0.0).iter().map(|q| Vec3::new(q.y * 5.0, 1.0, q.z)).collect();
         let sp = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::zeros());
-        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &side);
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), sp, &side, None);
         assert!(!r.active, "{r:?}");
         assert_eq!(out, sp);
     }
@@ -214,7 +285,7 @@ mod tests {
         let pts = wall(1.0);
         // Plan at 3 m/s straight into a wall 1 m ahead (0.5 m beyond the stop distance).
         let sp = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 0.0));
-        let ((pos, vel, acc), r) = filter(&c, p, Vec3::new(0.5, 0.0, 0.0), sp, &pts);
+        let ((pos, vel, acc), r) = filter(&c, p, Vec3::new(0.5, 0.0, 0.0), sp, &pts, None);
         assert!(r.active && (r.nearest - 1.0).abs() < 1e-3);
         let allow = allowed_approach_speed(1.0 - 0.5, 3.0, 0.3);
         let u = vel + (pos - p) * c.position_gain;
@@ -229,15 +300,15 @@ mod tests {
         let p = Vec3::new(0.0, 0.0, 2.5);
         // Setpoint at the vehicle, but the vehicle itself flies at 3 m/s toward a wall 0.8 m ahead.
         let sp = (p, Vec3::zeros(), Vec3::zeros());
-        let ((_, _, acc), r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &wall(0.8));
+        let ((_, _, acc), r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &wall(0.8), None);
         assert!(r.active && acc.x < -1.0, "brakes: {acc}");
         // 0.4 m from the wall (inside 0.5): a setpoint into it no longer approaches.
         let sp = (Vec3::new(0.2, 0.0, 2.5), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros());
-        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(0.4));
+        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(0.4), None);
         assert!((vel + (pos - p) * c.position_gain).x <= 1e-4, "stops approaching");
         // Far behind a plan that runs into the wall: the position moves back by at most max_shift.
         let sp = (Vec3::new(3.0, 0.0, 2.5), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros());
-        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(1.0));
+        let ((pos, vel, _), _) = filter(&c, p, Vec3::zeros(), sp, &wall(1.0), None);
         assert!((3.0 - pos.x - c.max_shift).abs() < 1e-4, "{pos}");
         let allow = allowed_approach_speed(0.5, 3.0, 0.3);
         assert!(((vel + (pos - p) * c.position_gain).x - allow).abs() < 1e-3, "the velocity takes the rest: {vel}");
@@ -250,7 +321,7 @@ mod tests {
         let mut pts = wall(0.7);
         pts.extend(wall(0.0).iter().map(|q| Vec3::new(q.y * 3.0, 0.7, q.z)));
         let sp = (Vec3::new(0.5, 0.5, 2.5), Vec3::new(2.0, 2.0, 0.0), Vec3::zeros());
-        let ((pos, vel, _), r) = filter(&c, p, Vec3::zeros(), sp, &pts);
+        let ((pos, vel, _), r) = filter(&c, p, Vec3::zeros(), sp, &pts, None);
         assert!(r.active);
         let u = vel + (pos - p) * c.position_gain;
         let allow = allowed_approach_speed(0.7 - 0.5, 3.0, 0.3);
@@ -277,13 +348,67 @@ mod tests {
     #[test]
     fn non_finite_input_passes_to_the_clamp() {
         let sp = (Vec3::new(f32::NAN, 0.0, 2.5), Vec3::zeros(), Vec3::zeros());
-        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::zeros(), sp, &wall(0.6));
+        let (out, r) = filter(&params(), Vec3::new(0.0, 0.0, 2.5), Vec3::zeros(), sp, &wall(0.6), None);
         assert!(out.0.x.is_nan() && !r.active);
         // A NaN velocity feed-forward is dropped and the position still filtered.
         let p = Vec3::new(0.0, 0.0, 2.5);
         let sp = (Vec3::new(0.5, 0.0, 2.5), Vec3::new(f32::NAN, 0.0, 0.0), Vec3::new(0.0, f32::INFINITY, 0.0));
-        let ((pos, vel, acc), _) = filter(&params(), p, Vec3::zeros(), sp, &wall(0.6));
+        let ((pos, vel, acc), _) = filter(&params(), p, Vec3::zeros(), sp, &wall(0.6), None);
         assert!(vel.iter().chain(acc.iter()).chain(pos.iter()).all(|x| x.is_finite()), "{pos} {vel} {acc}");
         assert!((vel + (pos - p) * 0.95).x <= allowed_approach_speed(0.1, 3.0, 0.3) + 1e-4);
+    }
+
+    #[test]
+    fn unseen_space_limits_the_commanded_speed_into_it() {
+        let c = CpParams { sensor_half_fov: 45f32.to_radians(), ..params() };
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        // Scans facing +x from here and 1 m back: ahead is seen out to the range; +y (90° off) is
+        // not, from here alone.
+        let scans = [(p, 0.0f32), (Vec3::new(-1.0, 0.0, 2.5), 0.0)];
+        assert!(seen_distance(&p, &Vec3::x(), &scans, c.sensor_half_fov, 8.0, 7.0).is_infinite());
+        assert_eq!(seen_distance(&p, &Vec3::y(), &scans[..1], c.sensor_half_fov, 8.0, 7.0), 0.0);
+        // Beyond the sensor's range from every scan: not seen.
+        let back = [(Vec3::new(-1.0, 0.0, 2.5), 0.0f32)];
+        assert!((seen_distance(&p, &Vec3::x(), &back, c.sensor_half_fov, 3.0, 5.0) - 2.0).abs() < 1e-5);
+        // Sideways from here, the scan 1 m back covered the first metre (within its 45°).
+        let side_seen = seen_distance(&p, &Vec3::y(), &back, c.sensor_half_fov, 8.0, 5.0);
+        assert!((0.75..=1.0).contains(&side_seen), "{side_seen}");
+        // 30° off the heading: inside the half-FOV of the scan here.
+        let d30 = Vec3::new(30f32.to_radians().cos(), 30f32.to_radians().sin(), 0.0);
+        assert!(seen_distance(&p, &d30, &scans, c.sensor_half_fov, 8.0, 7.0).is_infinite());
+        // Back along the way it came is seen (the earlier scans looked at it).
+        let behind = [(Vec3::new(-4.0, 0.0, 2.5), 0.0f32)];
+        assert!(seen_distance(&p, &(-Vec3::x()), &behind, c.sensor_half_fov, 8.0, 3.0).is_infinite());
+        // Commanded sideways at 2 m/s into unseen space: no approach is left; ahead passes unchanged.
+        let side = (Vec3::new(0.0, 0.2, 2.5), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 1.0, 0.0));
+        let here = [(p, 0.0f32)];
+        let ((pos, vel, acc), r) = filter(&c, p, Vec3::new(0.0, 2.0, 0.0), side, &[], Some(&here));
+        assert!(r.active && r.nearest.is_infinite(), "{r:?}");
+        assert!((vel + (pos - p) * c.position_gain).y <= 1e-4 && acc.y < 0.0, "{pos} {vel} {acc}");
+        let ahead = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::zeros());
+        let (out, r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), ahead, &[], Some(&scans));
+        assert!(!r.active && out == ahead);
+        // Off (no FOV set, or no scans given): nothing changes.
+        let (out, _) = filter(&params(), p, Vec3::zeros(), side, &[], Some(&scans));
+        assert_eq!(out, side);
+        let (out, _) = filter(&c, p, Vec3::zeros(), side, &[], None);
+        assert_eq!(out, side);
+    }
+
+    #[test]
+    fn points_above_a_wall_close_by_limit_only_horizontal_motion() {
+        let c = params();
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        // Only the wall's upper rows, 0.6-0.9 m above the vehicle, 0.8 m ahead (elevation ~40°).
+        let pts: Vec<Vec3> = wall(0.8).iter().map(|q| Vec3::new(q.x, q.y, q.z + 0.5 + 0.1 * (q.z - 2.1).max(0.0))).filter(|q| q.z > 3.1).collect();
+        assert!(!pts.is_empty());
+        let sp = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::zeros());
+        let ((pos, vel, acc), r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &pts, None);
+        assert!(r.active && r.nearest > 0.8 && r.nearest < 1.3, "the point's own distance: {r:?}");
+        assert!((vel + (pos - p) * c.position_gain).x <= allowed_approach_speed(r.nearest - 0.5, 3.0, 0.3) + 1e-3);
+        assert!(vel.z == 0.0 && pos.z == 2.5 && acc.z == 0.0, "nothing vertical: {pos} {vel} {acc}");
+        // A point straight overhead has no horizontal direction: it makes no plane.
+        let (out, r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &[Vec3::new(0.0, 0.0, 3.5)], None);
+        assert!(!r.active && out == sp);
     }
 }

@@ -360,6 +360,15 @@ pub struct CollisionPreventionCfg {
     /// is what makes sense: the trees beside and behind a vehicle the forward lidar no longer sees).
     #[serde(default = "d_cp_memory")]
     pub memory_s: f64,
+    /// The lidar's horizontal field of view (deg): where the commanded velocity points into space no
+    /// scan of the last `memory_s` looked at, approach toward that space is limited too
+    /// (collision_prevention, "Unseen space is not free"). 0 (or ≥ 360) = off, the default: on the
+    /// emulator it lost ID following and added a contact (docs/BENCHMARKS.md).
+    #[serde(default = "d_cp_sensor_hfov")]
+    pub sensor_hfov_deg: f32,
+    /// How far along the commanded direction the space must have been seen (m; the lidar's range).
+    #[serde(default = "d_cp_sensor_range")]
+    pub sensor_range_m: f32,
 }
 
 impl CollisionPreventionCfg {
@@ -374,6 +383,8 @@ impl CollisionPreventionCfg {
             position_gain: self.position_gain,
             brake_gain: self.brake_gain,
             max_shift: self.max_shift_m,
+            sensor_half_fov: (0.5 * self.sensor_hfov_deg).to_radians(),
+            sensor_range: self.sensor_range_m,
         }
     }
 }
@@ -478,6 +489,8 @@ fn d_cp_position_gain() -> f32 { 0.95 }
 fn d_cp_brake_gain() -> f32 { 3.0 }
 fn d_cp_max_shift() -> f32 { 1.0 }
 fn d_cp_memory() -> f64 { 8.0 }
+fn d_cp_sensor_hfov() -> f32 { 0.0 }
+fn d_cp_sensor_range() -> f32 { 8.0 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -627,6 +640,10 @@ impl CompanionConfig {
         nonneg("collision_prevention.brake_gain", cp.brake_gain as f64)?;
         nonneg("collision_prevention.max_shift_m", cp.max_shift_m as f64)?;
         pos("collision_prevention.memory_s", cp.memory_s)?;
+        if !(0.0..=360.0).contains(&cp.sensor_hfov_deg) {
+            return Err(field_err("collision_prevention.sensor_hfov_deg", "must be in [0, 360] deg (0 = off)"));
+        }
+        pos("collision_prevention.sensor_range_m", cp.sensor_range_m as f64)?;
         if cp.range_m <= cp.min_clearance_m {
             return Err(field_err("collision_prevention.range_m", "must exceed min_clearance_m"));
         }
@@ -698,6 +715,8 @@ mod tests {
             ("[collision_prevention]\nbrake_accel = -1.0\n", "collision_prevention.brake_accel"),
             ("[collision_prevention]\nrange_m = 0.1\n", "collision_prevention.range_m"),
             ("[collision_prevention]\nmemory_s = 0.0\n", "collision_prevention.memory_s"),
+            ("[collision_prevention]\nsensor_hfov_deg = 400.0\n", "collision_prevention.sensor_hfov_deg"),
+            ("[collision_prevention]\nsensor_range_m = 0.0\n", "collision_prevention.sensor_range_m"),
         ] {
             let e = CompanionConfig::from_toml(toml).unwrap_err();
             assert!(e.to_string().contains(field), "{field}: {e}");

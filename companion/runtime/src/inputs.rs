@@ -196,6 +196,12 @@ impl InputStore {
         self.points_within(now, window_s).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
     }
 
+    /// Where the sensor was and which way it looked (position, heading) for every cloud measured
+    /// within `window_s` of `now`: what collision prevention counts as seen.
+    pub fn scan_poses(&self, now: f64, window_s: f64) -> Vec<(Vec3, f32)> {
+        self.clouds.iter().filter(|c| now - c.stamp <= window_s).map(|c| (c.sensor, c.heading)).collect()
+    }
+
     /// World points from clouds measured within `point_buffer_s` of `now`.
     pub fn recent_points(&self, now: f64) -> Vec<[f32; 3]> {
         self.points_within(now, self.cfg.point_buffer_s).map(|p| [p.x, p.y, p.z]).collect()

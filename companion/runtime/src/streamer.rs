@@ -197,8 +197,11 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                 // Collision prevention first, so the clamp bounds what it adds.
                 let sp = match measured {
                     Some((p, v, _)) if cpc.enabled => {
-                        let near = lock(&shared.inputs).points_near(now, cpc.memory_s, &p, cpc.range_m);
-                        let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near);
+                        let (near, scans) = {
+                            let inp = lock(&shared.inputs);
+                            (inp.points_near(now, cpc.memory_s, &p, cpc.range_m), inp.scan_poses(now, cpc.memory_s))
+                        };
+                        let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near, Some(&scans));
                         cpr = r;
                         Setpoint { position, velocity, acceleration, ..sp }
                     }

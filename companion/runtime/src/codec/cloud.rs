@@ -20,6 +20,8 @@ pub struct CloudObs {
     pub stamp: f64,
     /// Sensor position (world ENU).
     pub sensor: Vec3,
+    /// Heading of the sensor's forward (x) axis in the horizontal plane (rad, ENU, from +x).
+    pub heading: f32,
     /// Finite points, world ENU.
     pub points: Vec<Vec3>,
     /// Points dropped for NaN/Inf coordinates.
@@ -86,7 +88,9 @@ pub fn decode_cloud(bytes: &[u8], max_points: usize) -> Result<CloudObs, Reject>
     if n > 0 && points.is_empty() {
         return Err(Reject::NonFinite);
     }
-    Ok(CloudObs { stamp, sensor, points, dropped_non_finite: dropped })
+    let forward = rot * Vec3::x();
+    let heading = forward.y.atan2(forward.x);
+    Ok(CloudObs { stamp, sensor, heading, points, dropped_non_finite: dropped })
 }
 
 /// Little-endian read; bounds were checked against the stride.
