@@ -27,16 +27,17 @@
 //! Nothing changes where no plane binds. Motion along a wall is not limited (one plane, its foot);
 //! passing a tree limits the radial part of the approach before the closest point. An obstacle that
 //! enters `range` while the vehicle approaches faster than v_allow there (3.1 m/s with the defaults)
-//! gets the braking term at once. The normals are horizontal, so only MPC_XY_P matters.
+//! gets the braking term at once.
 //!
-//! **Unseen space is not free.** The forward lidar sees `sensor_half_fov` either side of the
-//! heading, and PX4 turns the heading slower than the vehicle can change direction (through real
-//! PX4 the vehicle flew > 45° off its heading 2.4× as often as on the emulator, and contacts came
-//! from there: overshooting a target that doubled back, into a tree no scan had covered). So where
-//! the commanded horizontal velocity points into space that no scan of the last `memory_s` looked
-//! at (within its half-FOV and range, out to the stopping distance from the commanded speed), the
-//! first unseen point along it acts as one more plane: approach toward it is limited like approach toward an obstacle there. Flying
-//! where the sensor has looked (ahead, or back along the way it came) is not limited.
+//! **Unseen space is not free** (optional, `sensor_half_fov` > 0; off in the shipped config: on the
+//! emulator it lost following and added a contact). The forward lidar sees `sensor_half_fov` either
+//! side of the heading, and PX4 turns the heading slower than the vehicle changes direction (through
+//! real PX4 the vehicle flew > 45° off its heading 2.4× as often as on the emulator, and a contact
+//! came from there: overshooting a target that doubled back, into a tree no scan had covered). So
+//! where the commanded horizontal velocity points into space that no scan of the last `memory_s`
+//! looked at (within its half-FOV and range, out to the stopping distance from the commanded
+//! speed), the first unseen point along it acts as one more plane. Flying where the sensor has
+//! looked (ahead, or back along the way it came) is not limited.
 use fafp_core::Vec3;
 
 /// Settings (`[collision_prevention]` in companion.toml).
