@@ -54,6 +54,10 @@ def main(argv=None) -> int:
     ap.add_argument("dirs", nargs="+", type=Path)
     a = ap.parse_args(argv)
     from . import sweep
+    bad = [d for d in a.dirs if not d.is_dir() or not ((d / "runs").is_dir() or (d / "result.json").exists())]
+    if bad:
+        print(f"rescore: not a run folder or a sweep's --out (no result.json or runs/): {', '.join(map(str, bad))}", file=sys.stderr)
+        return 2
     for d in a.dirs:
         runs = sorted(r for r in (d / "runs").iterdir() if (r / "result.json").exists()) if (d / "runs").is_dir() else [d]
         results: dict[str, list[dict]] = {"ID": [], "OOD": []}

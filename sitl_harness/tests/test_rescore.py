@@ -28,3 +28,9 @@ def test_a_run_that_sank_onto_the_ground_becomes_a_contact(tmp_path, fixture_sce
     assert m["reference_rmse_m"] == 0.5, "the reference RMSE is kept"
     table = json.loads((tmp_path / "fcitl_table.json").read_text())["ours"]
     assert table["OOD"]["contact_runs"] == 1 and (tmp_path / "fcitl_table.md").exists()
+
+
+def test_a_folder_without_runs_is_refused_by_name(tmp_path, capsys):
+    (tmp_path / "notes.md").write_text("x")
+    assert rescore.main([str(tmp_path / "notes.md")]) == 2
+    assert "notes.md" in capsys.readouterr().err
