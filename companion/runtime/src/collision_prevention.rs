@@ -66,6 +66,13 @@ pub struct CpParams {
     pub sensor_range: f32,
 }
 
+impl CpParams {
+    /// Whether the unseen-space limit is on (a sensor FOV narrower than all-round is set).
+    pub fn limits_unseen(&self) -> bool {
+        self.sensor_half_fov > 0.0 && self.sensor_half_fov < std::f32::consts::PI
+    }
+}
+
 /// What the filter did on one setpoint (counted in the status, logged with the setpoint).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CpReport {
@@ -181,12 +188,13 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
     let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range) } else { vec![] };
     let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.0) };
     let kp = c.position_gain.max(1e-3);
-    if let Some(scans) = scans.filter(|_| c.sensor_half_fov > 0.0 && c.sensor_half_fov < std::f32::consts::PI) {
+    if let Some(scans) = scans.filter(|_| c.limits_unseen()) {
         // The unseen frontier along the commanded horizontal velocity is one more plane.
         let u = vel + (pos - p) * kp;
         let uh = Vec3::new(u.x, u.y, 0.0);
-        if finite(&p) && finite(&pos) && uh.norm() > SEEN_MIN_SPEED {
-            let (speed, d) = (uh.norm(), uh / uh.norm());
+        let speed = uh.norm();
+        if finite(&p) && finite(&pos) && speed > SEEN_MIN_SPEED {
+            let d = uh / speed;
             // Out to where the vehicle could still stop from this speed (past that the limit cannot
             // bind), but not within 1 m of the sensor's range: how fast to fly toward what it is
             // looking at is the planner's business, and the newest scan is up to 0.1 s behind.
