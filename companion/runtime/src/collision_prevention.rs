@@ -11,9 +11,12 @@
 //! h = distance − (radius + min_clearance):
 //! - the velocity PX4 will command, u = v_sp + K_p·(p_sp − p) (PX4's MPC_XY_P position loop), may
 //!   approach at most v_allow(h) = a·(−τ + √(τ² + 2h/a)): the speed from which the vehicle still
-//!   stops within h after a response delay τ at deceleration a (0 inside the stop distance: it
-//!   stops approaching but never pushes away, which could fly it backwards into an obstacle the
-//!   forward sensor has not seen);
+//!   stops within h after a response delay τ at deceleration a. Inside the stop distance (h < 0)
+//!   the limit turns negative: the vehicle is pushed back out at K_p·|h|, at most `push_speed`, as
+//!   PX4's position loop would fly it back to the stop distance. The push ends there, so it moves the
+//!   vehicle at most |h| ≤ radius + min_clearance back along the way it came in (through real PX4 a
+//!   vehicle held at the stop distance without it crept 0.3 m into a tree while its horizontal
+//!   estimate drifted 0.17 m);
 //! - excess approach speed is removed from u along n: from the velocity setpoint's approach first,
 //!   then by moving the position setpoint back (at most `max_shift` per plane), and what the capped
 //!   shift leaves from the velocity setpoint again (so u is what PX4 computes from what is sent);
@@ -25,7 +28,16 @@
 //! never touched.
 //!
 //! Nothing changes where no plane binds. Motion along a wall is not limited (one plane, its foot);
-//! passing a tree limits the radial part of the approach before the closest point. An obstacle that
+//! passing a tree limits the radial part of the approach before the closest point.
+//!
+//! **Passing by** (`pass_by_margin`, on in the shipped config): a plane is a conservative stand-in for its points, and
+//! toward a wall gap its two edges' planes cap the speed through the middle of a 2 m gap at ~2.3 m/s
+//! (3 m/s² and 0.3 s), while the target flies on at 3–5 m/s. With passing by, a plane whose points
+//! all stay more than the stop distance + margin from the straight paths ahead of the commanded and
+//! the measured velocity (out to where the vehicle could stop) limits nothing; as soon as either path
+//! comes near one of its points (the vehicle drifts toward an edge, the plan turns into the wall) it
+//! limits as before, re-checked at every setpoint. The points then count out to where those paths
+//! reach ([`CpParams::range_at`]), so a wall ahead is braked for while the vehicle can still stop. An obstacle that
 //! enters `range` while the vehicle approaches faster than v_allow there (3.1 m/s with the defaults)
 //! gets the braking term at once.
 //!
@@ -47,7 +59,8 @@ pub struct CpParams {
     pub min_clearance: f32,
     /// The vehicle's radius (m): the mission's `uav.radius`.
     pub radius: f32,
-    /// Obstacle points farther than this from the vehicle's centre are ignored (m).
+    /// Obstacle points farther than this from the vehicle's centre are ignored (m); passing by, at
+    /// least as far as its paths reach ([`CpParams::range_at`]).
     pub range: f32,
     /// Deceleration the approach-speed limit assumes (m/s²).
     pub brake_accel: f32,
@@ -64,12 +77,38 @@ pub struct CpParams {
     pub sensor_half_fov: f32,
     /// How far along the commanded direction space must have been seen (m).
     pub sensor_range: f32,
+    /// Inside the stop distance, the speed (m/s) at which the vehicle is pushed back out at most; 0 =
+    /// no push (approach stops, nothing more).
+    pub push_speed: f32,
+    /// Passing by: with `Some(margin)`, an obstacle outside the stop distance limits nothing while
+    /// the straight paths ahead of the commanded and the measured velocity (out to where the vehicle
+    /// could stop) keep more than the stop distance + margin (m, horizontal) from all of its points;
+    /// `None`: every obstacle in range limits the approach toward it.
+    pub pass_by_margin: Option<f32>,
 }
 
 impl CpParams {
     /// Whether the unseen-space limit is on (a sensor FOV narrower than all-round is set).
     pub fn limits_unseen(&self) -> bool {
         self.sensor_half_fov > 0.0 && self.sensor_half_fov < std::f32::consts::PI
+    }
+
+    /// The distance (m) the vehicle flies from `speed` before it has stopped: response delay, then
+    /// `brake_accel`.
+    pub fn stopping_distance(&self, speed: f32) -> f32 {
+        speed * self.delay_s + speed * speed / (2.0 * self.brake_accel.max(1e-3))
+    }
+
+    /// How far from the vehicle obstacle points count (m) at `speed`: `range`, and when passing by,
+    /// at least as far as the paths it checks reach (the stop distance + margin + the stopping
+    /// distance): an obstacle on the path is then seen while the vehicle can still stop for it (from
+    /// 5 m/s, 3 m/s² and 0.3 s: 6.2 m; a fixed 3 m let a vehicle at 5 m/s fly into a wall through a
+    /// stale plan on the emulator), and those off it limit nothing, however many.
+    pub fn range_at(&self, speed: f32) -> f32 {
+        match self.pass_by_margin {
+            Some(m) => self.range.max(self.radius + self.min_clearance + m.max(0.0) + self.stopping_distance(speed)),
+            None => self.range,
+        }
     }
 }
 
@@ -125,8 +164,7 @@ pub fn seen_distance(p: &Vec3, d: &Vec3, scans: &[(Vec3, f32)], half_fov: f32, r
 }
 
 /// The approach speed from which a vehicle still stops within `h` (m) after `delay` (s) at
-/// deceleration `a`; 0 inside the stop distance (h ≤ 0). Never negative: pushing the vehicle away
-/// from an obstacle it sees could fly it backwards into one its forward sensor has not seen.
+/// deceleration `a`; 0 at and inside the stop distance (h ≤ 0).
 pub fn allowed_approach_speed(h: f32, a: f32, delay: f32) -> f32 {
     if h <= 0.0 {
         return 0.0;
@@ -134,11 +172,31 @@ pub fn allowed_approach_speed(h: f32, a: f32, delay: f32) -> f32 {
     a * (-delay + (delay * delay + 2.0 * h / a).sqrt())
 }
 
-/// The obstacles around `p` within `range` as half-spaces, nearest first: (distance, unit normal from
-/// `p` toward the obstacle). The nearest point makes the first plane (through it, facing `p`); every
-/// point behind a plane already made is dropped (the rest of that tree or wall), and the nearest
-/// point left makes the next — the convex safe region of safe-flight-corridor planners. So a wall
-/// alongside gives one plane, its foot, and motion along it is free.
+/// The approach-speed limit of one plane `h` (m) beyond the stop distance: [`allowed_approach_speed`]
+/// outside, and inside (h < 0) a push back out, −min(K_p·|h|, push_speed), that ends at the stop
+/// distance.
+fn approach_limit(c: &CpParams, h: f32) -> f32 {
+    if h < 0.0 {
+        return -(c.position_gain * -h).min(c.push_speed.max(0.0));
+    }
+    allowed_approach_speed(h, c.brake_accel, c.delay_s)
+}
+
+/// One half-space around the vehicle: distance to its nearest point, unit normal from the vehicle
+/// toward it, and the points it stands for (its own and those behind it; empty = no obstacle
+/// points, the unseen-space frontier).
+#[derive(Debug)]
+struct Plane {
+    dist: f32,
+    n: Vec3,
+    points: Vec<Vec3>,
+}
+
+/// The obstacles around `p` within `range` as half-spaces, nearest first. The nearest point makes the
+/// first plane (through it, facing `p`); every point behind a plane already made is dropped (the rest
+/// of that tree or wall, kept with that plane), and the nearest point left makes the next — the
+/// convex safe region of safe-flight-corridor planners. So a wall alongside gives one plane, its
+/// foot, and motion along it is free.
 ///
 /// Each normal is the horizontal direction to its point (the distance stays the point's own), so the
 /// filter changes only horizontal motion. The scenes' walls and trees are vertical, and a lidar with
@@ -146,27 +204,43 @@ pub fn allowed_approach_speed(h: f32, a: f32, delay: f32) -> f32 {
 /// such a point tilts up to 50°, and removing the approach along it pushed the vehicle down (through
 /// real PX4, at 7 m/s, into the ground). What lies above or below is the planner's and the altitude
 /// band's; a point straight above or below makes no plane.
-fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<(f32, Vec3)> {
+fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<Plane> {
     let mut near: Vec<(f32, Vec3)> = points.iter().filter_map(|q| {
         let d = (q - p).norm();
         let h = (q.x - p.x).hypot(q.y - p.y);
         (d <= range && h > 1e-4).then_some((d, *q))
     }).collect();
     near.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut planes: Vec<(f32, Vec3, Vec3)> = vec![];
+    let mut planes: Vec<Plane> = vec![];
     for (d, q) in near {
         // Points within PLANE_TOLERANCE in front of a plane count as on it: range noise and the drift
         // of the remembered points (`memory_s`) would otherwise cut a wall alongside into
         // slanted planes.
-        if planes.iter().all(|(_, n, q0)| n.dot(&(q - q0)) < -PLANE_TOLERANCE) {
-            let n = Vec3::new(q.x - p.x, q.y - p.y, 0.0);
-            planes.push((d, n / n.norm(), q));
-            if planes.len() == MAX_PLANES {
-                break;
+        let full = planes.len() == MAX_PLANES;
+        match planes.iter_mut().find(|pl| pl.n.dot(&(q - pl.points[0])) >= -PLANE_TOLERANCE) {
+            Some(pl) => pl.points.push(q),
+            None if !full => {
+                let n = Vec3::new(q.x - p.x, q.y - p.y, 0.0);
+                planes.push(Plane { dist: d, n: n / n.norm(), points: vec![q] });
             }
+            None => {}
         }
     }
-    planes.into_iter().map(|(d, n, _)| (d, n)).collect()
+    planes
+}
+
+/// Whether the horizontal straight path from `p` along `u`, out to the distance the vehicle needs to
+/// stop from |u| (plus `reach`), comes within `reach` (m) of one of `points`. Below 0.05 m/s there is
+/// no direction: every point within `reach` of `p` counts.
+fn path_comes_near(c: &CpParams, p: &Vec3, u: &Vec3, points: &[Vec3], reach: f32) -> bool {
+    let speed = u.x.hypot(u.y);
+    let (dx, dy) = if speed > 0.05 { (u.x / speed, u.y / speed) } else { (0.0, 0.0) };
+    let len = reach + c.stopping_distance(speed);
+    points.iter().any(|q| {
+        let (rx, ry) = (q.x - p.x, q.y - p.y);
+        let t = (rx * dx + ry * dy).clamp(0.0, len);
+        (rx - t * dx).hypot(ry - t * dy) < reach
+    })
 }
 
 /// Filters one setpoint (`position`, `velocity`, `acceleration`, scene ENU) against the obstacle
@@ -185,8 +259,9 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
     if !finite(&acc) {
         acc = Vec3::zeros();
     }
-    let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range) } else { vec![] };
-    let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.0) };
+    let fast = (vel + (pos - p) * c.position_gain).norm().max(v.norm());
+    let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range_at(fast)) } else { vec![] };
+    let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.dist) };
     let kp = c.position_gain.max(1e-3);
     if let Some(scans) = scans.filter(|_| c.limits_unseen()) {
         // The unseen frontier along the commanded horizontal velocity is one more plane.
@@ -198,30 +273,43 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
             // Out to where the vehicle could still stop from this speed (past that the limit cannot
             // bind), but not within 1 m of the sensor's range: how fast to fly toward what it is
             // looking at is the planner's business, and the newest scan is up to 0.1 s behind.
-            let need = c.radius + c.min_clearance + speed * c.delay_s + speed * speed / (2.0 * c.brake_accel.max(1e-3));
+            let need = c.radius + c.min_clearance + c.stopping_distance(speed);
             let s = seen_distance(&p, &d, scans, c.sensor_half_fov, c.sensor_range, need.min(c.sensor_range - 1.0));
             if s.is_finite() {
-                cons.push((s, d));
+                cons.push(Plane { dist: s, n: d, points: vec![] });
             }
         }
     }
     let stop = c.radius + c.min_clearance;
+    // Which planes limit: all, or (passing by) those without points (the unseen frontier) and those
+    // with a point near the straight path ahead of the measured velocity or of the commanded one
+    // (checked again after each correction, which can turn it toward another obstacle).
+    let near_path = |pl: &Plane, u: &Vec3| match c.pass_by_margin {
+        None => true,
+        // (Within the stop distance is near every path: the path starts at the vehicle.)
+        Some(m) => pl.points.is_empty() || path_comes_near(c, &p, u, &pl.points, stop + m.max(0.0)),
+    };
+    let mut limits: Vec<bool> = cons.iter().map(|pl| near_path(pl, &v)).collect();
     // Repeated until no plane has excess (a correction along one normal can raise the approach on a
     // plane at an obtuse angle to it); bounded, since each pass only removes approach.
     let mut bound = vec![false; cons.len()];
     let mut shifted = vec![0.0f32; cons.len()];
     for _ in 0..MAX_PASSES {
         let mut changed = false;
-        for (i, (dist, n)) in cons.iter().enumerate() {
-            let allow = allowed_approach_speed(dist - stop, c.brake_accel, c.delay_s);
+        for (i, pl) in cons.iter().enumerate() {
             let u = vel + (pos - p) * kp;
-            let excess = u.dot(n) - allow;
+            limits[i] = limits[i] || near_path(pl, &u);
+            if !limits[i] {
+                continue;
+            }
+            let excess = u.dot(&pl.n) - approach_limit(c, pl.dist - stop);
             if excess > 1e-4 {
+                let n = pl.n;
                 bound[i] = true;
                 changed = true;
                 // From the velocity setpoint's approach first, then from the position (at most
                 // max_shift per plane), and what the capped shift leaves from the velocity again.
-                let from_vel = excess.min(vel.dot(n).max(0.0));
+                let from_vel = excess.min(vel.dot(&n).max(0.0));
                 let shift = ((excess - from_vel) / kp).min((c.max_shift - shifted[i]).max(0.0));
                 shifted[i] += shift;
                 pos -= n * shift;
@@ -232,11 +320,13 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
             break;
         }
     }
-    for (i, (dist, n)) in cons.iter().enumerate() {
-        let over = v.dot(n) - allowed_approach_speed(dist - stop, c.brake_accel, c.delay_s);
+    for (i, pl) in cons.iter().enumerate().filter(|(i, _)| limits[*i]) {
+        let n = pl.n;
+        // Braking acts on approach only: the push out is left to the velocity and position setpoint.
+        let over = v.dot(&n) - approach_limit(c, pl.dist - stop).max(0.0);
         if over > 0.0 || bound[i] {
             // No feed-forward toward the obstacle, and braking when the vehicle itself is too fast.
-            acc -= n * acc.dot(n).max(0.0);
+            acc -= n * acc.dot(&n).max(0.0);
             acc -= n * (c.brake_gain * over.max(0.0));
         }
     }
@@ -249,7 +339,7 @@ mod tests {
     use super::*;
 
     fn params() -> CpParams {
-        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0, sensor_half_fov: 0.0, sensor_range: 8.0 }
+        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0, sensor_half_fov: 0.0, sensor_range: 8.0, push_speed: 0.0, pass_by_margin: None }
     }
 
     /// A wall of points at x = `x`, spanning y and z around the vehicle.
@@ -304,7 +394,7 @@ mod tests {
     }
 
     #[test]
-    fn fast_measured_approach_brakes_and_inside_the_stop_distance_backs_off() {
+    fn fast_measured_approach_brakes_and_inside_the_stop_distance_stops_approaching() {
         let c = params();
         let p = Vec3::new(0.0, 0.0, 2.5);
         // Setpoint at the vehicle, but the vehicle itself flies at 3 m/s toward a wall 0.8 m ahead.
@@ -321,6 +411,80 @@ mod tests {
         assert!((3.0 - pos.x - c.max_shift).abs() < 1e-4, "{pos}");
         let allow = allowed_approach_speed(0.5, 3.0, 0.3);
         assert!(((vel + (pos - p) * c.position_gain).x - allow).abs() < 1e-3, "the velocity takes the rest: {vel}");
+    }
+
+    #[test]
+    fn inside_the_stop_distance_the_push_out_is_bounded_and_ends_at_it() {
+        let c = CpParams { push_speed: 0.3, ..params() };
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let hold = (p, Vec3::zeros(), Vec3::zeros());
+        let u = |(pos, vel, _): (Vec3, Vec3, Vec3)| vel + (pos - p) * c.position_gain;
+        // 0.4 m from the wall, 0.1 m inside the stop distance: pushed out at K_p·0.1.
+        let (out, r) = filter(&c, p, Vec3::zeros(), hold, &wall(0.4), None);
+        assert!(r.active);
+        assert!((u(out).x + 0.095).abs() < 1e-3 && u(out).y.abs() < 1e-6, "{:?}", u(out));
+        assert_eq!(out.2, Vec3::zeros(), "no acceleration while the vehicle does not approach");
+        // Still creeping in at 0.5 m/s: braked.
+        let (out, _) = filter(&c, p, Vec3::new(0.5, 0.0, 0.0), hold, &wall(0.4), None);
+        assert!((out.2.x + c.brake_gain * 0.5).abs() < 1e-4, "{:?}", out.2);
+        // Deep inside: at most push_speed.
+        let (out, _) = filter(&c, p, Vec3::zeros(), hold, &wall(0.1), None);
+        assert!((u(out).x + 0.3).abs() < 1e-3, "{:?}", u(out));
+        // A setpoint that already leaves faster is not slowed; at the stop distance nothing pushes.
+        let away = (Vec3::new(-0.5, 0.0, 2.5), Vec3::new(-1.0, 0.0, 0.0), Vec3::zeros());
+        assert_eq!(filter(&c, p, Vec3::zeros(), away, &wall(0.4), None).0, away);
+        let (out, r) = filter(&c, p, Vec3::zeros(), hold, &wall(0.5), None);
+        assert!(!r.active && out == hold, "{out:?}");
+        // Between two walls 0.8 m apart (narrower than two stop distances), off-centre: never
+        // toward the nearer wall, never into the farther one faster than the push.
+        let mut gap = wall(0.3);
+        gap.extend(wall(-0.5));
+        let (out, _) = filter(&c, p, Vec3::zeros(), hold, &gap, None);
+        assert!((-0.3 - 1e-4..=1e-4).contains(&u(out).x), "{:?}", u(out));
+        // push_speed 0: stops approaching, nothing more.
+        let (out, r) = filter(&params(), p, Vec3::zeros(), hold, &wall(0.4), None);
+        assert!(!r.active && out == hold);
+    }
+
+    #[test]
+    fn passing_by_a_gaps_edges_is_not_limited_but_heading_at_one_is() {
+        let c = CpParams { pass_by_margin: Some(0.25), ..params() };
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        // A wall across at x = 1 with a 2 m gap (y in -1..1); its edges 1.41 m away at 45°.
+        let gap: Vec<Vec3> = wall(1.0).iter().flat_map(|q| [Vec3::new(q.x, q.y + 3.0, q.z), Vec3::new(q.x, q.y - 3.0, q.z)]).filter(|q| q.y.abs() >= 1.0).collect();
+        let through = (Vec3::new(0.2, 0.0, 2.5), Vec3::new(4.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0));
+        let v = Vec3::new(4.0, 0.0, 0.0);
+        let (out, r) = filter(&c, p, v, through, &gap, None);
+        assert!(!r.active && out == through, "straight through the middle: {out:?}");
+        let (out, r) = filter(&params(), p, v, through, &gap, None);
+        assert!(r.active && out.1.x < 3.0, "every obstacle limits: {out:?}");
+        // Toward an edge (its path within the stop distance + margin of it): limited.
+        let at_edge = (Vec3::new(0.2, 0.15, 2.5), Vec3::new(4.0, 3.0, 0.0), Vec3::zeros());
+        let (_, r) = filter(&c, p, Vec3::new(4.0, 3.0, 0.0), at_edge, &gap, None);
+        assert!(r.active);
+        // Commanded through the middle while the vehicle itself still flies at the edge: limited.
+        let (out, r) = filter(&c, p, Vec3::new(2.0, 1.5, 0.0), through, &gap, None);
+        assert!(r.active && out.2.y <= 0.0, "{out:?}");
+        // A wall crossing the path 2 m ahead at 30° (its foot 1 m away, off the path; the rest of it
+        // on the path): limited.
+        let oblique: Vec<Vec3> = wall(0.0).iter().map(|q| Vec3::new(2.0 + q.y * 2.5 * 0.866, q.y * 2.5 * 0.5, q.z)).collect();
+        let sp = (Vec3::new(0.2, 0.0, 2.5), Vec3::new(3.0, 0.0, 0.0), Vec3::zeros());
+        let (_, r) = filter(&c, p, Vec3::new(3.0, 0.0, 0.0), sp, &oblique, None);
+        assert!(r.active);
+        // At 5 m/s toward a wall 5.5 m ahead: beyond the 3 m range, but within the distance the
+        // vehicle needs to stop (0.75 + 6.2 m), so passing by brakes for it.
+        let fast = (Vec3::new(0.3, 0.0, 2.5), Vec3::new(5.0, 0.0, 0.0), Vec3::zeros());
+        let v5 = Vec3::new(5.0, 0.0, 0.0);
+        assert!((c.range_at(5.0) - (0.75 + 1.5 + 25.0 / 6.0)).abs() < 1e-4);
+        let ((_, vel, acc), r) = filter(&c, p, v5, fast, &wall(5.5), None);
+        assert!(r.active && vel.x < 4.5 && acc.x < 0.0, "{vel} {acc}");
+        let (out, r) = filter(&params(), p, v5, fast, &wall(5.5), None);
+        assert!(!r.active && out == fast, "a fixed 3 m range does not see it");
+        // Inside the stop distance an obstacle limits whatever the path: flying along a wall 0.4 m
+        // away, the vehicle is still pushed out.
+        let c = CpParams { push_speed: 0.3, ..c };
+        let ((pos, vel, _), r) = filter(&c, p, Vec3::new(0.0, 2.0, 0.0), (Vec3::new(0.0, 0.2, 2.5), Vec3::new(0.0, 2.0, 0.0), Vec3::zeros()), &wall(0.4), None);
+        assert!(r.active && (vel + (pos - p) * c.position_gain).x < -0.05, "{pos} {vel}");
     }
 
     #[test]
@@ -351,7 +515,7 @@ mod tests {
         two.extend(tree(1.5, -0.8, 0.3));
         let c = constraints(&p, &two, 3.0);
         assert_eq!(c.len(), 2, "{c:?}");
-        assert!(c[0].1.y * c[1].1.y < 0.0, "one each side");
+        assert!(c[0].n.y * c[1].n.y < 0.0, "one each side");
     }
 
     #[test]

@@ -339,7 +339,8 @@ pub struct CollisionPreventionCfg {
     /// Distance (m) from the vehicle's surface (mission `uav.radius`) at which approach speed reaches 0.
     #[serde(default = "d_cp_min_clearance")]
     pub min_clearance_m: f32,
-    /// Obstacle points farther than this from the vehicle are ignored (m).
+    /// Obstacle points farther than this from the vehicle are ignored (m); with `pass_by`, those
+    /// farther than this and than the paths it checks reach.
     #[serde(default = "d_cp_range")]
     pub range_m: f32,
     /// Deceleration (m/s²) and response delay (s) the approach-speed limit assumes.
@@ -369,6 +370,19 @@ pub struct CollisionPreventionCfg {
     /// How far along the commanded direction the space must have been seen (m; the lidar's range).
     #[serde(default = "d_cp_sensor_range")]
     pub sensor_range_m: f32,
+    /// Inside the stop distance the vehicle is pushed back out to it at position_gain × the depth,
+    /// at most this fast (m/s); 0 = no push (the approach stops, nothing more).
+    #[serde(default = "d_cp_push_speed")]
+    pub push_away_speed: f32,
+    /// Passing by: an obstacle outside the stop distance limits nothing while the straight paths
+    /// ahead of the commanded and the measured velocity keep more than the stop distance +
+    /// pass_by_margin_m from all its points (a gap's edges, a tree beside the path), and points count
+    /// out to where those paths reach (at least `range_m`). false = every obstacle within `range_m`
+    /// limits the approach toward it.
+    #[serde(default = "d_true")]
+    pub pass_by: bool,
+    #[serde(default = "d_cp_pass_by_margin")]
+    pub pass_by_margin_m: f32,
 }
 
 impl CollisionPreventionCfg {
@@ -385,6 +399,8 @@ impl CollisionPreventionCfg {
             max_shift: self.max_shift_m,
             sensor_half_fov: (0.5 * self.sensor_hfov_deg).to_radians(),
             sensor_range: self.sensor_range_m,
+            push_speed: self.push_away_speed,
+            pass_by_margin: self.pass_by.then_some(self.pass_by_margin_m),
         }
     }
 }
@@ -491,6 +507,8 @@ fn d_cp_max_shift() -> f32 { 1.0 }
 fn d_cp_memory() -> f64 { 8.0 }
 fn d_cp_sensor_hfov() -> f32 { 0.0 }
 fn d_cp_sensor_range() -> f32 { 8.0 }
+fn d_cp_push_speed() -> f32 { 0.3 }
+fn d_cp_pass_by_margin() -> f32 { 0.25 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -644,6 +662,10 @@ impl CompanionConfig {
             return Err(field_err("collision_prevention.sensor_hfov_deg", "must be in [0, 360] deg (0 = off)"));
         }
         pos("collision_prevention.sensor_range_m", cp.sensor_range_m as f64)?;
+        if !(0.0..=2.0).contains(&cp.push_away_speed) {
+            return Err(field_err("collision_prevention.push_away_speed", "must be in [0, 2] m/s (0 = no push)"));
+        }
+        nonneg("collision_prevention.pass_by_margin_m", cp.pass_by_margin_m as f64)?;
         if cp.range_m <= cp.min_clearance_m {
             return Err(field_err("collision_prevention.range_m", "must exceed min_clearance_m"));
         }
@@ -707,6 +729,8 @@ mod tests {
             ("[setpoint]\nrate_hz = 1.0\n", "setpoint.rate_hz"),
             ("[mavlink]\nurl = \"tcp:1.2.3.4\"\n", "mavlink.url"),
             ("[zenoh]\nprefix = \"a/*\"\n", "zenoh.prefix"),
+            ("[collision_prevention]\npush_away_speed = 3.0\n", "collision_prevention.push_away_speed"),
+            ("[collision_prevention]\npass_by_margin_m = -0.1\n", "collision_prevention.pass_by_margin_m"),
             ("[flight]\naltitude = 9.0\n", "flight.altitude"),
             ("[flight]\naltitude_band = [3.0, 2.0]\n", "flight.altitude_band"),
             ("[flight]\nmax_speed = 0.0\n", "flight.max_speed"),

@@ -48,6 +48,7 @@ pub fn status(shared: &Shared, heartbeat_timeout: f64) -> Value {
             "rejects": rejects,
             "replans": r.replans,
             "planner_failures": r.planner_failures,
+            "plans_dropped": r.plans_dropped,
             "trail_guided_replans": r.trail_guided,
             "setpoints": r.setpoints,
             "clamped_setpoints": r.clamped,

@@ -3,7 +3,8 @@
 //! ([`fafp_core::rollout::observe`]: ego frame facing the target, R_obs/M crop of the recent lidar
 //! points, L-sample target history at Δt) and plan. A new plan is published time-stamped; a planner
 //! error or an invalid plan keeps the last valid plan (it runs out on its own, then the streamer
-//! holds). Stale inputs drop the plan at once.
+//! holds) unless its checked prefix now runs into a perceived point ([`runs_into`]), which drops
+//! it. Stale inputs drop the plan at once.
 use crate::codec::plan_msg::encode_plan;
 use crate::mcap_log::Topic;
 use crate::shared::{lock, Shared};
@@ -81,6 +82,15 @@ pub fn fence_excursion(p: &Vec3, lo: &Vec3, hi: &Vec3) -> f32 {
 pub fn leaves_fence(points: &[Vec3], steps: usize, lo: &Vec3, hi: &Vec3) -> Option<(usize, f32)> {
     let start = fence_excursion(points.first()?, lo, hi);
     points.iter().enumerate().skip(1).take(steps).map(|(j, q)| (j, fence_excursion(q, lo, hi))).find(|&(_, e)| e > start + FENCE_TOLERANCE_M)
+}
+
+/// The first of the waypoints of `plan` at `now`, `now` + Δt, … (`steps` steps on) that lies within
+/// `radius` of one of `points` (world frame), or None (pure). A plan kept after a failed replan was
+/// checked against the points of its own time; this checks it against those perceived now: on the
+/// emulator a vehicle flew a kept plan at 5 m/s into a wall after two replans that saw the wall were
+/// rejected as jumping.
+pub fn runs_into(plan: &TimedPlan, now: f64, steps: usize, points: &[Vec3], radius: f32) -> Option<usize> {
+    (0..=steps).map_while(|k| plan.sample(now + k as f64 * plan.dt).map(|s| (k, s.position))).find_map(|(k, q)| points.iter().any(|o| (o - q).norm() < radius).then_some(k))
 }
 
 /// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
@@ -191,6 +201,16 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
                     eprintln!("companion: planner failed (keeping the last valid plan): {e}");
                 }
                 shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "planner_error", "error": e.to_string()}));
+                // The last valid plan is kept only while it stays clear of what is perceived now;
+                // otherwise the streamer holds until a new plan is valid.
+                let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
+                let kept = lock(&shared.plan).clone();
+                let seen: Vec<Vec3> = points.iter().map(|q| Vec3::from(*q)).collect();
+                if let Some(k) = kept.and_then(|pl| runs_into(&pl, now, steps, &seen, p.mission.uav.radius)) {
+                    lock(&shared.plan).take();
+                    lock(&shared.report).plans_dropped += 1;
+                    shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "plan_dropped", "reason": format!("waypoint {k} of the kept plan is within the UAV radius of a perceived point")}));
+                }
             }
         }
     }
@@ -207,6 +227,17 @@ mod tests {
         assert!(due(Some(0.8), true, 0.8, 0.2));
         assert!(due(Some(0.25), false, 0.8, 0.2), "sooner when no valid plan");
         assert!(!due(Some(0.1), false, 0.8, 0.2));
+    }
+
+    #[test]
+    fn a_kept_plan_that_runs_into_a_perceived_point_is_found() {
+        let plan = TimedPlan { seq: 1, t0: 10.0, dt: 0.2, points: (0..20).map(|i| Vec3::new(i as f32, 0.0, 2.5)).collect(), latency_s: 0.0 };
+        let wall = [Vec3::new(6.1, 0.1, 2.5)];
+        // From t = 10.4 (waypoint 2) on, the 4th waypoint after now (x = 6) is 0.14 m from the point.
+        assert_eq!(runs_into(&plan, 10.4, 16, &wall, 0.25), Some(4));
+        assert_eq!(runs_into(&plan, 10.4, 3, &wall, 0.25), None, "beyond the checked steps");
+        assert_eq!(runs_into(&plan, 10.4, 16, &[Vec3::new(6.0, 0.5, 2.5)], 0.25), None, "0.5 m beside the path");
+        assert_eq!(runs_into(&plan, 14.0, 16, &wall, 0.25), None, "the plan has run out");
     }
 
     #[test]

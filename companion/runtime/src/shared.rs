@@ -31,6 +31,8 @@ pub struct Report {
     pub mavlink_rx_errors: u64,
     pub replans: u64,
     pub planner_failures: u64,
+    /// Kept plans dropped after a failed replan because they ran into points perceived since.
+    pub plans_dropped: u64,
     /// Replans that planned toward the target's trail because the target was out of sight.
     pub trail_guided: u64,
     pub last_planner_error: Option<String>,
