@@ -229,6 +229,15 @@ fn constraints(p: &Vec3, points: &[Vec3], range: f32) -> Vec<Plane> {
     planes
 }
 
+/// How far from the vehicle at `p` (moving at `v`) [`filter`] looks for points for the setpoint `sp`
+/// (position, velocity): [`CpParams::range_at`] the larger of the measured speed and that of the
+/// velocity PX4 will command (a non-finite setpoint velocity counts as zero, as in the filter). The
+/// streamer fetches exactly these points.
+pub fn reach(c: &CpParams, p: &Vec3, v: &Vec3, sp: (&Vec3, &Vec3)) -> f32 {
+    let vel = if sp.1.iter().all(|e| e.is_finite()) { *sp.1 } else { Vec3::zeros() };
+    c.range_at((vel + (sp.0 - p) * c.position_gain).norm().max(v.norm()))
+}
+
 /// Whether the horizontal straight path from `p` along `u`, out to the distance the vehicle needs to
 /// stop from |u| (plus `reach`), comes within `reach` (m) of one of `points`. Below 0.05 m/s there is
 /// no direction: every point within `reach` of `p` counts.
@@ -259,8 +268,7 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
     if !finite(&acc) {
         acc = Vec3::zeros();
     }
-    let fast = (vel + (pos - p) * c.position_gain).norm().max(v.norm());
-    let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, c.range_at(fast)) } else { vec![] };
+    let mut cons = if finite(&p) && finite(&v) && finite(&pos) { constraints(&p, points, reach(c, &p, &v, (&pos, &vel))) } else { vec![] };
     let mut report = CpReport { active: false, nearest: cons.first().map_or(f32::INFINITY, |x| x.dist) };
     let kp = c.position_gain.max(1e-3);
     if let Some(scans) = scans.filter(|_| c.limits_unseen()) {

@@ -89,8 +89,8 @@ pub fn leaves_fence(points: &[Vec3], steps: usize, lo: &Vec3, hi: &Vec3) -> Opti
 /// checked against the points of its own time; this checks it against those perceived now: on the
 /// emulator a vehicle flew a kept plan at 5 m/s into a wall after two replans that saw the wall were
 /// rejected as jumping.
-pub fn runs_into(plan: &TimedPlan, now: f64, steps: usize, points: &[Vec3], radius: f32) -> Option<usize> {
-    (0..=steps).map_while(|k| plan.sample(now + k as f64 * plan.dt).map(|s| (k, s.position))).find_map(|(k, q)| points.iter().any(|o| (o - q).norm() < radius).then_some(k))
+pub fn runs_into(plan: &TimedPlan, now: f64, steps: usize, points: &[[f32; 3]], radius: f32) -> Option<usize> {
+    (0..=steps).map_while(|k| plan.sample(now + k as f64 * plan.dt).map(|s| (k, s.position))).find_map(|(k, q)| points.iter().any(|o| (Vec3::from(*o) - q).norm() < radius).then_some(k))
 }
 
 /// Called with every new plan (encoded `foxglove.PosesInFrame`), e.g. the Zenoh publisher.
@@ -205,8 +205,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
                 // otherwise the streamer holds until a new plan is valid.
                 let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
                 let kept = lock(&shared.plan).clone();
-                let seen: Vec<Vec3> = points.iter().map(|q| Vec3::from(*q)).collect();
-                if let Some(k) = kept.and_then(|pl| runs_into(&pl, now, steps, &seen, p.mission.uav.radius)) {
+                if let Some(k) = kept.and_then(|pl| runs_into(&pl, now, steps, &points, p.mission.uav.radius)) {
                     lock(&shared.plan).take();
                     lock(&shared.report).plans_dropped += 1;
                     shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "plan_dropped", "reason": format!("waypoint {k} of the kept plan is within the UAV radius of a perceived point")}));
@@ -232,11 +231,11 @@ mod tests {
     #[test]
     fn a_kept_plan_that_runs_into_a_perceived_point_is_found() {
         let plan = TimedPlan { seq: 1, t0: 10.0, dt: 0.2, points: (0..20).map(|i| Vec3::new(i as f32, 0.0, 2.5)).collect(), latency_s: 0.0 };
-        let wall = [Vec3::new(6.1, 0.1, 2.5)];
+        let wall = [[6.1, 0.1, 2.5]];
         // From t = 10.4 (waypoint 2) on, the 4th waypoint after now (x = 6) is 0.14 m from the point.
         assert_eq!(runs_into(&plan, 10.4, 16, &wall, 0.25), Some(4));
         assert_eq!(runs_into(&plan, 10.4, 3, &wall, 0.25), None, "beyond the checked steps");
-        assert_eq!(runs_into(&plan, 10.4, 16, &[Vec3::new(6.0, 0.5, 2.5)], 0.25), None, "0.5 m beside the path");
+        assert_eq!(runs_into(&plan, 10.4, 16, &[[6.0, 0.5, 2.5]], 0.25), None, "0.5 m beside the path");
         assert_eq!(runs_into(&plan, 14.0, 16, &wall, 0.25), None, "the plan has run out");
     }
 

@@ -200,7 +200,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                         // The scan poses only when the unseen-space limit reads them (off by default).
                         let (near, scans) = {
                             let inp = lock(&shared.inputs);
-                            (inp.points_near(now, cpc.memory_s, &p, cp_params.range_at(v.norm().max(limits.max_speed))), cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
+                            (inp.points_near(now, cpc.memory_s, &p, cp::reach(&cp_params, &p, &v, (&sp.position, &sp.velocity))), cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
                         };
                         let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near, scans.as_deref());
                         cpr = r;
