@@ -67,6 +67,12 @@ pub struct BenchArgs {
     /// protocol).
     #[arg(long)]
     pub trail_guide: bool,
+    /// Plan as `companion run` flies with its default configuration (mission_configs/companion.toml,
+    /// [planning]): every method's clearances widened by `clearance_margin_m` and each plan eased in
+    /// and smoothed before it is executed (`fafp_core::smoothing::Shaping`). Plans are still executed
+    /// exactly (no collision prevention, no tracking error); not the paper's protocol.
+    #[arg(long)]
+    pub as_flown: bool,
     /// Check the benchmark's calibration criteria instead of comparing methods: runs direct-chase,
     /// follow-prior and future-mpc on every ID and OOD group of the benchmark version --suite names
     /// (v2 unless it starts with `v1`), writes calibration.md / calibration.json beside the usual
@@ -142,11 +148,14 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    // `companion run`'s default planning settings, for `--as-flown`.
+    let flown = fafp_runtime::config::CompanionConfig::default().planning;
     let opts = RolloutOptions {
         future_bias: a.future_bias,
         record_plans: a.contacts,
         oracle_futures: a.predictor == registry::ORACLE,
         trail_guide: None,
+        shaping: a.as_flown.then(|| flown.shaping()),
     };
     let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()
@@ -161,6 +170,9 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             let mut out = vec![];
             for method in &a.methods {
                 let mut planner = registry::make_planner_with(method, a.noise_scale)?;
+                if a.as_flown {
+                    planner.set_clearance_margin(flown.clearance_margin_m);
+                }
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
                 let contacts = if a.contacts {

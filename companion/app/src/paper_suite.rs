@@ -54,6 +54,7 @@ pub fn run(a: &BenchArgs, version: Version) -> Result<()> {
         contacts: a.contacts,
         calibrate: false,
         trail_guide: a.trail_guide,
+        as_flown: a.as_flown,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

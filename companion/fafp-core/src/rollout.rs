@@ -132,6 +132,9 @@ pub struct RolloutOptions {
     /// Condition the planner on the target's trail while the target is out of sight
     /// ([`crate::trail_guide`]; not in the paper's protocol, off by default).
     pub trail_guide: Option<TrailGuide>,
+    /// Shape every plan as `companion run` does before it is executed ([`crate::smoothing::Shaping`];
+    /// not in the paper's protocol, off by default).
+    pub shaping: Option<crate::smoothing::Shaping>,
 }
 
 /// The target's true future as K identical hypotheses (for the oracle ablation).
@@ -369,6 +372,10 @@ pub fn run_episode(
         let started = clock.now_secs();
         let plan = predict_and_plan(mission, &obs, planner, predictor, replan, opts.future_bias);
         res.replan_seconds.push(clock.now_secs() - started);
+        let plan = match &opts.shaping {
+            Some(s) => plan.map(|p| s.apply(p, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -frame.origin.z)),
+            None => plan,
+        };
         let world: Vec<Vec3> = match plan {
             Ok(p) => p.iter().map(|q| frame.point_to_world(q)).collect(),
             Err(e) => {

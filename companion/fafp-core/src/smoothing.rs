@@ -1,5 +1,6 @@
 //! Clearance-preserving smoothing of a plan, and its easing in from the velocity being flown, for a
-//! real vehicle (used by `companion run`, not by the benchmark, which executes plans exactly as the paper does).
+//! real vehicle: [`Shaping`] is what `companion run` applies to every plan. The benchmark executes
+//! plans as sampled, as the paper does, unless asked to fly them shaped (`companion bench --as-flown`).
 //!
 //! Why: the sampled plans are kinematically rough. Over the first 8 segments (dt 0.2 s) of each FCITL
 //! plan the second differences were 2.0–5.8 m/s² RMS per flight (peaks near 19), against a vehicle
@@ -13,8 +14,36 @@
 //! min(its clearance before, `min_clearance`), so a smoothed point is never closer than d_safe to the
 //! obstacle model unless the plan already was. It also stays within `max_shift` of the planned point,
 //! so the plan's intent (which side of a tree) is kept.
-use crate::flow::clearance::Clearance;
+use crate::flow::clearance::{self, Clearance, Geometry};
 use crate::Vec3;
+
+/// How a plan is shaped before it is flown: eased in from the start velocity, then smoothed. One
+/// definition for `companion run` and for the benchmark's `--as-flown` rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shaping {
+    /// The first this-many waypoints eased in from the start velocity ([`ease_in`]; 0 = off).
+    pub ease_in_steps: usize,
+    /// [`smooth`] (`iterations` 0 = off); its `min_clearance` is also the easing's floor.
+    pub smooth: SmoothConfig,
+}
+
+impl Shaping {
+    pub fn is_off(&self) -> bool {
+        self.ease_in_steps == 0 && self.smooth.iterations == 0
+    }
+
+    /// `traj` = the plan's H waypoints after the start `p0` moving at `v0`, in the frame of
+    /// `obstacles` (the planner's ego frame, ground at `ground_z`). The obstacle model (the one the
+    /// flow planners' repair uses) is built only when something is on.
+    pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, obstacles: &[Vec3], ground_z: f32) -> Vec<Vec3> {
+        if self.is_off() {
+            return traj;
+        }
+        let model = clearance::build(obstacles, ground_z, Geometry::default());
+        let eased = ease_in(&traj, p0, v0, dt, self.ease_in_steps, model.as_ref(), self.smooth.min_clearance);
+        smooth(&eased, p0, v0, dt, model.as_ref(), &self.smooth)
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmoothConfig {
@@ -197,5 +226,18 @@ mod tests {
                 assert!(db >= da.min(cfg.min_clearance) - 1e-5, "clearance {da} -> {db}");
             }
         }
+    }
+
+    #[test]
+    fn shaping_eases_in_then_smooths_and_off_is_the_plan() {
+        let (new, v0) = turn();
+        let smooth_cfg = SmoothConfig { iterations: 30, ..Default::default() };
+        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg };
+        let none = Points(&[]);
+        let by_hand = smooth(&ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, smooth_cfg.min_clearance), Vec3::zeros(), v0, 0.2, &none, &smooth_cfg);
+        assert_eq!(on.apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), by_hand);
+        assert_ne!(by_hand, new, "the test's plan must change");
+        assert!(Shaping::default().is_off());
+        assert_eq!(Shaping::default().apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), new);
     }
 }

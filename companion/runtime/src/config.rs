@@ -527,6 +527,22 @@ macro_rules! empty_default {
 }
 empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, CollisionPreventionCfg, MonitorCfg, LogCfg);
 
+impl PlanningCfg {
+    /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
+    /// RSEPSS d_safe + `clearance_margin_m`.
+    pub fn shaping(&self) -> fafp_core::smoothing::Shaping {
+        fafp_core::smoothing::Shaping {
+            ease_in_steps: self.ease_in_steps,
+            smooth: fafp_core::smoothing::SmoothConfig {
+                iterations: self.smooth_iterations,
+                max_shift: self.smooth_max_shift_m,
+                min_clearance: fafp_core::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
+                ..Default::default()
+            },
+        }
+    }
+}
+
 impl Default for CompanionConfig {
     fn default() -> Self {
         toml::from_str("").expect("all fields have defaults")

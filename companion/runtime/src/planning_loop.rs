@@ -13,8 +13,7 @@ use fafp_core::mission::Mission;
 use fafp_core::perception::PointIndex;
 use fafp_core::rollout::{observe_guided, predict_and_plan, Planner, Predictor, UavState};
 use fafp_core::trail_guide::TrailGuide;
-use fafp_core::flow::clearance::{self, Geometry};
-use fafp_core::smoothing::{self, SmoothConfig};
+use fafp_core::smoothing::Shaping;
 use fafp_core::error::CoreError;
 use fafp_core::Vec3;
 use std::sync::atomic::Ordering;
@@ -29,10 +28,8 @@ pub struct Planning {
     pub min_period_s: f64,
     /// See `PlanningCfg::replan_from_plan_within_m`.
     pub replan_from_plan_within_m: f32,
-    /// See `PlanningCfg::smooth_iterations` (`iterations` 0 = off).
-    pub smooth: SmoothConfig,
-    /// See `PlanningCfg::ease_in_steps` (0 = off).
-    pub ease_in_steps: usize,
+    /// `PlanningCfg::shaping`: easing in and smoothing of every plan.
+    pub shaping: Shaping,
     /// See `PlanningCfg::trail_guide` (None = off).
     pub trail_guide: Option<TrailGuide>,
     /// The setpoint clamp's geofence box (scene ENU, the altitude band in z): a plan's checked
@@ -155,14 +152,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         last_plan_at = Some(now);
         // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
         let result = result.and_then(|ego| {
-            // The obstacle model is built only when easing or smoothing will read it.
-            let ego = if p.ease_in_steps > 0 || p.smooth.iterations > 0 {
-                let model = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
-                let ego = smoothing::ease_in(&ego, obs.uav.position, obs.uav.velocity, r.dt, p.ease_in_steps, model.as_ref(), p.smooth.min_clearance);
-                smoothing::smooth(&ego, obs.uav.position, obs.uav.velocity, r.dt, model.as_ref(), &p.smooth)
-            } else {
-                ego
-            };
+            let ego = p.shaping.apply(ego, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -obs.frame.origin.z);
             let mut pts = Vec::with_capacity(ego.len() + 1);
             pts.push(uav.position);
             pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));

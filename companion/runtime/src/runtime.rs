@@ -22,9 +22,7 @@ use crate::shared::{lock, Report, Shared};
 use crate::{monitor, streamer, zenoh_io};
 use fafp_core::trail_guide::TrailGuide;
 use fafp_core::mission::Mission;
-use fafp_core::flow::rsepss::RsepssConfig;
 use fafp_core::rollout::{Planner, Predictor};
-use fafp_core::smoothing::SmoothConfig;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -88,13 +86,7 @@ impl Companion {
             period_s: period,
             min_period_s: cfg.planning.min_period_s,
             replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
-            smooth: SmoothConfig {
-                iterations: cfg.planning.smooth_iterations,
-                max_shift: cfg.planning.smooth_max_shift_m,
-                min_clearance: RsepssConfig::default().d_safe + cfg.planning.clearance_margin_m,
-                ..Default::default()
-            },
-            ease_in_steps: cfg.planning.ease_in_steps,
+            shaping: cfg.planning.shaping(),
             trail_guide,
             fence: {
                 let c = streamer::clamp_limits(&cfg.setpoint, &mission);
