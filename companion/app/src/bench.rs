@@ -69,10 +69,19 @@ pub struct BenchArgs {
     pub trail_guide: bool,
     /// Plan as `companion run` flies with its default configuration (mission_configs/companion.toml,
     /// [planning]): every method's clearances widened by `clearance_margin_m` and each plan eased in
-    /// and smoothed before it is executed (`fafp_core::smoothing::Shaping`). Plans are still executed
-    /// exactly (no collision prevention, no tracking error); not the paper's protocol.
+    /// and smoothed before it is executed (`fafp_core::smoothing::Shaping`), and a plan whose
+    /// executable prefix jumps farther than the vehicle can fly rejected as a failed replan
+    /// (`fafp_core::feasibility`). Plans are still executed exactly (no collision prevention, no
+    /// tracking error); not the paper's protocol.
     #[arg(long)]
     pub as_flown: bool,
+    /// Fly each plan's executable prefix through a model of a multicopter behind PX4's position and
+    /// velocity loops (`fafp_core::tracking`: PX4 v1.16 gains, the SIH quadrotor's drag, a lagged
+    /// response, streamed as `companion run` streams) instead of exactly, and replan as `companion
+    /// run` does (from the plan while within planning.replan_from_plan_within_m of it, else from the
+    /// flown state). Collisions are checked on the flown path. Not the paper's protocol.
+    #[arg(long)]
+    pub tracked: bool,
     /// Check the benchmark's calibration criteria instead of comparing methods: runs direct-chase,
     /// follow-prior and future-mpc on every ID and OOD group of the benchmark version --suite names
     /// (v2 unless it starts with `v1`), writes calibration.md / calibration.json beside the usual
@@ -149,13 +158,18 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
     // `companion run`'s default planning settings, for `--as-flown`.
-    let flown = fafp_runtime::config::CompanionConfig::default().planning;
+    let run_cfg = fafp_runtime::config::CompanionConfig::default();
+    let flown = &run_cfg.planning;
+    let tracking = fafp_core::tracking::TrackingModel { lead_s: run_cfg.setpoint.lead_s as f32, drag_feedforward: run_cfg.setpoint.drag_feedforward_per_s as f32, ..fafp_core::tracking::TrackingModel::px4() };
     let opts = RolloutOptions {
         future_bias: a.future_bias,
         record_plans: a.contacts,
         oracle_futures: a.predictor == registry::ORACLE,
         trail_guide: None,
         shaping: a.as_flown.then(|| flown.shaping()),
+        reject_infeasible: a.as_flown,
+        tracking: a.tracked.then_some(tracking),
+        replan_from_plan_within_m: flown.replan_from_plan_within_m,
     };
     let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()

@@ -55,6 +55,7 @@ pub fn run(a: &BenchArgs, version: Version) -> Result<()> {
         calibrate: false,
         trail_guide: a.trail_guide,
         as_flown: a.as_flown,
+        tracked: a.tracked,
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

@@ -20,6 +20,7 @@ pub mod contact_diagnosis;
 pub mod ego;
 pub mod error;
 pub mod expert;
+pub mod feasibility;
 pub mod flow;
 pub mod follow_prior;
 pub mod geometry;
@@ -33,6 +34,7 @@ pub mod rollout;
 pub mod scene;
 pub mod smoothing;
 pub mod target_path;
+pub mod tracking;
 pub mod trail_guide;
 
 pub use error::{CoreError, Result};

@@ -135,6 +135,17 @@ pub struct RolloutOptions {
     /// Shape every plan as `companion run` does before it is executed ([`crate::smoothing::Shaping`];
     /// not in the paper's protocol, off by default).
     pub shaping: Option<crate::smoothing::Shaping>,
+    /// Reject a plan whose executable prefix is not flyable, as `companion run` does
+    /// ([`crate::feasibility::check_prefix`]): the replan counts as failed and the last plan goes on.
+    /// Not in the paper's protocol (which executes any plan exactly), off by default.
+    pub reject_infeasible: bool,
+    /// Fly each plan's executable prefix through a model of PX4's tracking
+    /// ([`crate::tracking::Tracker`]) instead of exactly; the next replan then starts from the plan's
+    /// own state while the vehicle is within `replan_from_plan_within_m` of it, else from the flown
+    /// state, as `companion run` does. Not in the paper's protocol, off by default.
+    pub tracking: Option<crate::tracking::TrackingModel>,
+    /// See `tracking` (m; `companion run`'s `planning.replan_from_plan_within_m`).
+    pub replan_from_plan_within_m: f32,
 }
 
 /// The target's true future as K identical hypotheses (for the oracle ablation).
@@ -354,6 +365,9 @@ pub fn run_episode(
     planner.reset();
     let mut fallback: Vec<Vec3> = vec![];
     let mut sensor = Sensor::new(mission);
+    let mut tracker = opts.tracking.map(crate::tracking::Tracker::new);
+    // With tracking: the state the last plan's executed prefix ended in (where the plan is now).
+    let mut planned: Option<UavState> = None;
     for replan in 0..r.max_replans {
         let t = (replan * r.k_exec) as f32 * r.dt;
         let trail_samples = trail_guide::samples_kept(opts.trail_guide.as_ref(), r.history);
@@ -361,7 +375,8 @@ pub fn run_episode(
         let history_world = &trail_world[trail_samples - r.history..];
         let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, history_world, yaw);
         let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
-        let (obs, _) = observe_guided(mission, &uav, yaw, &trail_world, cloud, opts.trail_guide.as_ref());
+        let start = if tracker.is_some() { crate::tracking::start_state(uav, planned, opts.replan_from_plan_within_m) } else { uav };
+        let (obs, _) = observe_guided(mission, &start, yaw, &trail_world, cloud, opts.trail_guide.as_ref());
         let frame = obs.frame;
         yaw = frame.yaw;
         let oracle = opts.oracle_futures.then(|| OracleFutures((1..=r.horizon).map(|k| frame.point_to_ego(&track.pos(i_now + k))).collect()));
@@ -376,22 +391,39 @@ pub fn run_episode(
             Some(s) => plan.map(|p| s.apply(p, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -frame.origin.z)),
             None => plan,
         };
+        let plan = plan.map(|p| p.iter().map(|q| frame.point_to_world(q)).collect::<Vec<Vec3>>()).and_then(|w| {
+            if opts.reject_infeasible {
+                let pts: Vec<Vec3> = std::iter::once(start.position).chain(w.iter().copied()).collect();
+                crate::feasibility::check_prefix(&pts, mission.uav.max_speed, r.dt, r.k_exec)?;
+            }
+            Ok(w)
+        });
         let world: Vec<Vec3> = match plan {
-            Ok(p) => p.iter().map(|q| frame.point_to_world(q)).collect(),
+            Ok(w) => w,
             Err(e) => {
                 // Safe behaviour: continue the last valid plan, else hold position.
                 res.planner_failures += 1;
                 res.failed_replans.push(replan);
                 res.first_failure.get_or_insert_with(|| format!("replan {replan}: {e}"));
-                continue_plan(&fallback, &uav, r.k_exec, r.horizon)
+                continue_plan(&fallback, &start, r.k_exec, r.horizon)
             }
         };
-        execute_prefix(&mut uav, &world, r.k_exec, r.dt, |k, prev, q| {
+        let on_step = |k: usize, prev: &Vec3, q: &Vec3| {
             res.collisions.push(ctx.field.segment_collides(prev, q, scene.uav_radius, r.check_step));
             res.states.push(*q);
             let tk = t + (k + 1) as f32 * r.dt;
             res.target.push(track.pos(track.index_at(tk)));
-        });
+        };
+        match tracker.as_mut() {
+            Some(tr) => {
+                let mut exact = start;
+                execute_prefix(&mut exact, &world, r.k_exec, r.dt, |_, _, _| {});
+                planned = Some(exact);
+                let pts: Vec<Vec3> = std::iter::once(start.position).chain(world.iter().copied()).collect();
+                tr.fly(&mut uav, &pts, r.dt, r.k_exec, on_step);
+            }
+            None => execute_prefix(&mut uav, &world, r.k_exec, r.dt, on_step),
+        }
         if opts.record_plans {
             res.plans.push(world.clone());
             res.observed_obstacles.push(obs.obstacles.iter().map(|q| frame.point_to_world(q)).collect());

@@ -41,6 +41,14 @@
 //! enters `range` while the vehicle approaches faster than v_allow there (3.1 m/s with the defaults)
 //! gets the braking term at once.
 //!
+//! **Passing by along the tracked path** (`pass_by_tracked`, with the plan ahead given to
+//! [`filter_along`]): both straight lines start at the vehicle, and the planner keeps the plan only
+//! d_safe + its margin from obstacle points, so a vehicle a few cm off its plan toward a tree it
+//! passes is within the stop distance + margin of it and every line "comes near". The path checked is
+//! then the one PX4's loops fly from the measured state onto the plan ([`tracked_path`]), and an
+//! obstacle outside the stop distance limits only where that path closes in on it: within the stop
+//! distance + margin and [`APPROACH_TOLERANCE`] closer than the vehicle is now.
+//!
 //! **Unseen space is not free** (optional, `sensor_half_fov` > 0; off in the shipped config: on the
 //! emulator it lost following and added a contact). The forward lidar sees `sensor_half_fov` either
 //! side of the heading, and PX4 turns the heading slower than the vehicle changes direction (through
@@ -85,6 +93,12 @@ pub struct CpParams {
     /// could stop) keep more than the stop distance + margin (m, horizontal) from all of its points;
     /// `None`: every obstacle in range limits the approach toward it.
     pub pass_by_margin: Option<f32>,
+    /// Passing by along the tracked path: with the plan ahead given ([`filter_along`]), the path
+    /// checked is the one PX4's cascade flies from the measured state onto the plan ([`tracked_path`])
+    /// instead of the two straight lines; false = the straight lines.
+    pub pass_by_tracked: bool,
+    /// PX4's velocity-loop gain MPC_XY_VEL_P_ACC (m/s² per m/s), for [`tracked_path`].
+    pub velocity_gain: f32,
 }
 
 impl CpParams {
@@ -97,6 +111,13 @@ impl CpParams {
     /// `brake_accel`.
     pub fn stopping_distance(&self, speed: f32) -> f32 {
         speed * self.delay_s + speed * speed / (2.0 * self.brake_accel.max(1e-3))
+    }
+
+    /// How far ahead (s) [`tracked_path`] follows the plan from `speed`: as long as flying the
+    /// stopping distance at that speed takes (the obstacles that matter now, within
+    /// [`CpParams::range_at`]), at least 1 s (long enough to see the vehicle turn onto the plan).
+    pub fn path_horizon(&self, speed: f32) -> f32 {
+        (self.delay_s + speed / (2.0 * self.brake_accel.max(1e-3))).max(1.0)
     }
 
     /// How far from the vehicle obstacle points count (m) at `speed`: `range`, and when passing by,
@@ -134,6 +155,8 @@ const MAX_PLANES: usize = 12;
 const MAX_PASSES: usize = 4;
 /// See [`constraints`] (m).
 const PLANE_TOLERANCE: f32 = 0.15;
+/// See [`path_closes_in`] (m): range noise and the drift of remembered points are below this.
+const APPROACH_TOLERANCE: f32 = 0.05;
 
 /// Step (m) of the samples along the commanded direction in [`seen_distance`].
 const SEEN_STEP: f32 = 0.25;
@@ -252,6 +275,63 @@ fn path_comes_near(c: &CpParams, p: &Vec3, u: &Vec3, points: &[Vec3], reach: f32
     })
 }
 
+/// The plan ahead of the setpoint being filtered: its (position, velocity, acceleration) every `dt`
+/// s, the first at the setpoint's own time (held at the plan's end: velocity and acceleration zero).
+#[derive(Clone, Copy, Debug)]
+pub struct PlanAhead<'a> {
+    pub dt: f32,
+    pub samples: &'a [(Vec3, Vec3, Vec3)],
+}
+
+/// Where PX4's cascade flies the vehicle from the measured `p`, `v` onto the plan `ahead`
+/// (horizontal; `p` first, then one position per sample): for the response delay it keeps its
+/// velocity, then it accelerates by the plan's feed-forward + MPC_XY_VEL_P_ACC × (plan velocity +
+/// MPC_XY_P × position error − velocity), as PX4's position and velocity loops do.
+pub fn tracked_path(c: &CpParams, p: &Vec3, v: &Vec3, ahead: &PlanAhead) -> Vec<Vec3> {
+    let dt = ahead.dt.max(1e-3);
+    let (mut x, mut vel) = (Vec3::new(p.x, p.y, 0.0), Vec3::new(v.x, v.y, 0.0));
+    let mut path = Vec::with_capacity(ahead.samples.len() + 1);
+    path.push(x);
+    for (k, (xp, vp, ap)) in ahead.samples.iter().enumerate() {
+        if (k as f32 + 0.5) * dt >= c.delay_s {
+            let u = Vec3::new(vp.x, vp.y, 0.0) + (Vec3::new(xp.x, xp.y, 0.0) - x) * c.position_gain;
+            vel += (Vec3::new(ap.x, ap.y, 0.0) + (u - vel) * c.velocity_gain) * dt;
+        }
+        x += vel * dt;
+        path.push(x);
+    }
+    path
+}
+
+/// Horizontal distance from `q` to the segment `a`–`b`.
+fn segment_distance(q: &Vec3, a: &Vec3, b: &Vec3) -> f32 {
+    let (ex, ey) = (b.x - a.x, b.y - a.y);
+    let (rx, ry) = (q.x - a.x, q.y - a.y);
+    let l2 = ex * ex + ey * ey;
+    let t = if l2 > 1e-9 { ((rx * ex + ry * ey) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (rx - t * ex).hypot(ry - t * ey)
+}
+
+/// Passing by along a path (`path[0]` = the vehicle): whether it comes within `reach` of one of
+/// `points` *and* closer to them than the vehicle is now by more than [`APPROACH_TOLERANCE`]. A
+/// vehicle already within `reach` of a tree (tracking error, a plan that keeps d_safe + 0.2 m)
+/// is then free to fly on along a path that does not close in on it.
+fn path_closes_in(path: &[Vec3], points: &[Vec3], reach: f32) -> bool {
+    let Some(p) = path.first() else { return false };
+    let now = points.iter().map(|q| (q.x - p.x).hypot(q.y - p.y)).fold(f32::INFINITY, f32::min);
+    let bound = reach.min(now - APPROACH_TOLERANCE);
+    points.iter().any(|q| path.windows(2).any(|w| segment_distance(q, &w[0], &w[1]) < bound))
+}
+
+/// The straight horizontal path from `p` along `u` out to the stopping distance from |u| (plus
+/// `reach`), as a polyline for [`path_closes_in`].
+fn straight_path(c: &CpParams, p: &Vec3, u: &Vec3, reach: f32) -> [Vec3; 2] {
+    let speed = u.x.hypot(u.y);
+    let d = if speed > 0.05 { Vec3::new(u.x / speed, u.y / speed, 0.0) } else { Vec3::zeros() };
+    let a = Vec3::new(p.x, p.y, 0.0);
+    [a, a + d * (reach + c.stopping_distance(speed))]
+}
+
 /// Filters one setpoint (`position`, `velocity`, `acceleration`, scene ENU) against the obstacle
 /// points near the vehicle at `p` moving at `v`, and, with `scans` (sensor position, heading of
 /// each recent cloud) and a sensor FOV set, against the unseen space ahead of the commanded
@@ -259,6 +339,12 @@ fn path_comes_near(c: &CpParams, p: &Vec3, u: &Vec3, points: &[Vec3], reach: f32
 /// position passes unfiltered to the clamp after this, which holds; non-finite velocity or
 /// acceleration feed-forwards become zero.
 pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[Vec3], scans: Option<&[(Vec3, f32)]>) -> ((Vec3, Vec3, Vec3), CpReport) {
+    filter_along(c, p, v, sp, points, scans, None)
+}
+
+/// [`filter`] with the plan ahead of the setpoint: with `pass_by_tracked` set, passing by checks the
+/// path PX4 flies onto it ([`tracked_path`]) instead of the straight lines.
+pub fn filter_along(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[Vec3], scans: Option<&[(Vec3, f32)]>, ahead: Option<&PlanAhead>) -> ((Vec3, Vec3, Vec3), CpReport) {
     let finite = |x: &Vec3| x.iter().all(|e| e.is_finite());
     // A non-finite position goes on to the clamp (which holds); non-finite feed-forwards are dropped.
     let (mut pos, mut vel, mut acc) = sp;
@@ -297,16 +383,31 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
         // (Within the stop distance is near every path: the path starts at the vehicle.)
         Some(m) => pl.points.is_empty() || path_comes_near(c, &p, u, &pl.points, stop + m.max(0.0)),
     };
-    let mut limits: Vec<bool> = cons.iter().map(|pl| near_path(pl, &v)).collect();
+    // Passing by along the tracked path: a plane limits when the vehicle is inside its stop
+    // distance or the path onto the plan closes in on it; after a correction, also when the
+    // straight line of the corrected command does (it may now point elsewhere than the plan).
+    let tracked = match (c.pass_by_margin, ahead) {
+        (Some(m), Some(a)) if c.pass_by_tracked && finite(&p) && finite(&v) => Some((tracked_path(c, &p, &v, a), stop + m.max(0.0))),
+        _ => None,
+    };
+    let closes_in = |pl: &Plane, path: &[Vec3], reach: f32| pl.points.is_empty() || pl.dist < stop || path_closes_in(path, &pl.points, reach);
+    let mut limits: Vec<bool> = cons.iter().map(|pl| match &tracked {
+        Some((path, reach)) => closes_in(pl, path, *reach),
+        None => near_path(pl, &v),
+    }).collect();
     // Repeated until no plane has excess (a correction along one normal can raise the approach on a
     // plane at an obtuse angle to it); bounded, since each pass only removes approach.
     let mut bound = vec![false; cons.len()];
     let mut shifted = vec![0.0f32; cons.len()];
+    let mut corrected = false;
     for _ in 0..MAX_PASSES {
         let mut changed = false;
         for (i, pl) in cons.iter().enumerate() {
             let u = vel + (pos - p) * kp;
-            limits[i] = limits[i] || near_path(pl, &u);
+            limits[i] = limits[i] || match &tracked {
+                Some((_, reach)) => corrected && closes_in(pl, &straight_path(c, &p, &u, *reach), *reach),
+                None => near_path(pl, &u),
+            };
             if !limits[i] {
                 continue;
             }
@@ -315,6 +416,7 @@ pub fn filter(c: &CpParams, p: Vec3, v: Vec3, sp: (Vec3, Vec3, Vec3), points: &[
                 let n = pl.n;
                 bound[i] = true;
                 changed = true;
+                corrected = true;
                 // From the velocity setpoint's approach first, then from the position (at most
                 // max_shift per plane), and what the capped shift leaves from the velocity again.
                 let from_vel = excess.min(vel.dot(&n).max(0.0));
@@ -347,7 +449,7 @@ mod tests {
     use super::*;
 
     fn params() -> CpParams {
-        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0, sensor_half_fov: 0.0, sensor_range: 8.0, push_speed: 0.0, pass_by_margin: None }
+        CpParams { min_clearance: 0.25, radius: 0.25, range: 3.0, brake_accel: 3.0, delay_s: 0.3, position_gain: 0.95, brake_gain: 3.0, max_shift: 1.0, sensor_half_fov: 0.0, sensor_range: 8.0, push_speed: 0.0, pass_by_margin: None, pass_by_tracked: false, velocity_gain: 1.8 }
     }
 
     /// A wall of points at x = `x`, spanning y and z around the vehicle.
@@ -493,6 +595,61 @@ mod tests {
         let c = CpParams { push_speed: 0.3, ..c };
         let ((pos, vel, _), r) = filter(&c, p, Vec3::new(0.0, 2.0, 0.0), (Vec3::new(0.0, 0.2, 2.5), Vec3::new(0.0, 2.0, 0.0), Vec3::zeros()), &wall(0.4), None);
         assert!(r.active && (vel + (pos - p) * c.position_gain).x < -0.05, "{pos} {vel}");
+    }
+
+    /// A plan from `p0` at constant velocity `v` (samples every 0.05 s for `secs`).
+    fn line_plan(p0: Vec3, v: Vec3, secs: f32) -> Vec<(Vec3, Vec3, Vec3)> {
+        (0..=(secs / 0.05).round() as usize).map(|k| (p0 + v * (k as f32 * 0.05), v, Vec3::zeros())).collect()
+    }
+
+    /// A thin pole of points at (x, y).
+    fn pole(x: f32, y: f32) -> Vec<Vec3> {
+        (0..9).map(|k| Vec3::new(x, y, 2.0 + k as f32 * 0.125)).collect()
+    }
+
+    #[test]
+    fn the_tracked_path_converges_onto_the_plan_after_the_delay() {
+        let c = params();
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        let plan = line_plan(Vec3::new(0.0, -0.5, 2.5), Vec3::new(2.0, 0.0, 0.0), 3.0);
+        let path = tracked_path(&c, &p, &Vec3::new(2.0, 0.0, 0.0), &PlanAhead { dt: 0.05, samples: &plan });
+        assert_eq!(path.len(), plan.len() + 1);
+        assert!(path[6].y.abs() < 1e-6, "straight on through the delay: {}", path[6]);
+        let end = path.last().unwrap();
+        assert!(end.y < -0.4 && (end.x - 6.0).abs() < 0.3, "onto the plan: {end}");
+    }
+
+    #[test]
+    fn passing_by_along_the_tracked_path() {
+        let c = CpParams { pass_by_margin: Some(0.25), pass_by_tracked: true, ..params() };
+        let straight = CpParams { pass_by_tracked: false, ..c };
+        let p = Vec3::new(0.0, 0.0, 2.5);
+        // The vehicle 0.35 m off a plan that passes a pole 0.8 m away; the pole 0.63 m from the
+        // vehicle (inside the stop distance + margin, outside the stop distance), the vehicle
+        // already turning back onto the plan.
+        let plan = line_plan(Vec3::new(0.0, -0.35, 2.5), Vec3::new(2.0, 0.0, 0.0), 1.0);
+        let ahead = PlanAhead { dt: 0.05, samples: &plan };
+        let v = Vec3::new(2.0, -0.5, 0.0);
+        let sp = plan[0];
+        let (out, r) = filter_along(&c, p, v, sp, &pole(0.3, 0.55), None, Some(&ahead));
+        assert!(!r.active && out == sp, "the path onto the plan opens away from the pole: {out:?}");
+        let (_, r) = filter_along(&straight, p, v, sp, &pole(0.3, 0.55), None, Some(&ahead));
+        assert!(r.active, "the straight lines start within the margin: limited");
+        // The same plan with the pole on it, 1.2 m ahead: limited.
+        let (out, r) = filter_along(&c, p, v, sp, &pole(1.2, -0.35), None, Some(&ahead));
+        assert!(r.active && out.1.x < sp.1.x, "{out:?}");
+        // Fast toward a pole while the plan turns away: the delay carries the vehicle near it.
+        let away = line_plan(p, Vec3::new(0.0, -3.0, 0.0), 1.0);
+        let (_, r) = filter_along(&c, p, Vec3::new(3.0, 0.0, 0.0), away[0], &pole(1.2, 0.3), None, Some(&PlanAhead { dt: 0.05, samples: &away }));
+        assert!(r.active);
+        // Inside the stop distance it limits whatever the path (here: pushed out).
+        let c = CpParams { push_speed: 0.3, ..c };
+        let hold = line_plan(p, Vec3::zeros(), 1.0);
+        let (out, r) = filter_along(&c, p, Vec3::zeros(), hold[0], &pole(0.4, 0.0), None, Some(&PlanAhead { dt: 0.05, samples: &hold }));
+        assert!(r.active && (out.1 + (out.0 - p) * c.position_gain).x < -0.05, "{out:?}");
+        // Without the plan ahead: the straight lines.
+        let (_, r) = filter_along(&c, p, v, sp, &pole(0.3, 0.55), None, None);
+        assert!(r.active);
     }
 
     #[test]

@@ -383,6 +383,24 @@ pub struct CollisionPreventionCfg {
     pub pass_by: bool,
     #[serde(default = "d_cp_pass_by_margin")]
     pub pass_by_margin_m: f32,
+    /// Which path passing by checks (collision_prevention, "Passing by").
+    #[serde(default)]
+    pub pass_by_path: PassByPath,
+    /// PX4's velocity-loop gain (m/s² per m/s; MPC_XY_VEL_P_ACC) for the tracked path.
+    #[serde(default = "d_cp_velocity_gain")]
+    pub velocity_gain: f32,
+}
+
+/// The path ahead that passing by checks for obstacles near it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PassByPath {
+    /// The straight lines ahead of the commanded and the measured velocity.
+    #[default]
+    Straight,
+    /// The path PX4's position and velocity loops fly from the measured state onto the plan; an
+    /// obstacle limits when that path closes in on it.
+    Tracked,
 }
 
 impl CollisionPreventionCfg {
@@ -401,6 +419,8 @@ impl CollisionPreventionCfg {
             sensor_range: self.sensor_range_m,
             push_speed: self.push_away_speed,
             pass_by_margin: self.pass_by.then_some(self.pass_by_margin_m),
+            pass_by_tracked: self.pass_by_path == PassByPath::Tracked,
+            velocity_gain: self.velocity_gain,
         }
     }
 }
@@ -509,6 +529,7 @@ fn d_cp_sensor_hfov() -> f32 { 0.0 }
 fn d_cp_sensor_range() -> f32 { 8.0 }
 fn d_cp_push_speed() -> f32 { 0.3 }
 fn d_cp_pass_by_margin() -> f32 { 0.25 }
+fn d_cp_velocity_gain() -> f32 { 1.8 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
@@ -682,6 +703,7 @@ impl CompanionConfig {
             return Err(field_err("collision_prevention.push_away_speed", "must be in [0, 2] m/s (0 = no push)"));
         }
         nonneg("collision_prevention.pass_by_margin_m", cp.pass_by_margin_m as f64)?;
+        pos("collision_prevention.velocity_gain", cp.velocity_gain as f64)?;
         if cp.range_m <= cp.min_clearance_m {
             return Err(field_err("collision_prevention.range_m", "must exceed min_clearance_m"));
         }

@@ -37,29 +37,8 @@ pub struct Planning {
     pub fence: (Vec3, Vec3),
 }
 
-/// The state a replan starts from: the current plan's state at `now` when the vehicle is within
-/// `within` metres of it (plans then join without a jump, and tracking error does not feed back
-/// into the plan), else the measured state (pure).
-pub fn start_state(measured: UavState, planned: Option<UavState>, within: f32) -> UavState {
-    match planned {
-        Some(p) if within > 0.0 && (p.position - measured.position).norm() <= within => p,
-        _ => measured,
-    }
-}
-
-/// A plan whose first `FEASIBLE_PREFIX_STEPS`·K_exec steps (what the vehicle may fly before the
-/// next replan, and the one after if that fails) include a step longer than
-/// `FEASIBLE_SPEED_FACTOR`·max_speed·Δt is rejected as a planner failure: the safety repair can
-/// move a waypoint metres away from where the vehicle is (seen in flight: 5 m in one 0.2 s step
-/// beside a tree), and streaming that makes PX4 fly a long way off the checked path to reach it.
-pub const FEASIBLE_PREFIX_STEPS: usize = 2;
-pub const FEASIBLE_SPEED_FACTOR: f32 = 1.5;
-
-/// The first of the first `steps` steps of `points` (start first) longer than `max_step`, with its
-/// length (pure).
-pub fn infeasible_step(points: &[Vec3], steps: usize, max_step: f32) -> Option<(usize, f32)> {
-    points.windows(2).take(steps).enumerate().map(|(j, w)| (j, (w[1] - w[0]).norm())).find(|&(_, l)| l > max_step)
-}
+pub use fafp_core::tracking::start_state;
+use fafp_core::feasibility::FEASIBLE_PREFIX_STEPS;
 
 /// A plan whose checked prefix goes farther outside the geofence box (the altitude band included)
 /// than its start point by more than this (m) is rejected as a planner failure.
@@ -156,11 +135,8 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             let mut pts = Vec::with_capacity(ego.len() + 1);
             pts.push(uav.position);
             pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
-            let max_step = FEASIBLE_SPEED_FACTOR * p.mission.uav.max_speed * r.dt;
+            fafp_core::feasibility::check_prefix(&pts, p.mission.uav.max_speed, r.dt, r.k_exec)?;
             let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
-            if let Some((j, len)) = infeasible_step(&pts, steps, max_step) {
-                return Err(CoreError::InvalidPlan(format!("step {j} of the plan is {len:.2} m in {} s (at most {max_step:.2} m)", r.dt)));
-            }
             match leaves_fence(&pts, steps, &p.fence.0, &p.fence.1) {
                 Some((j, out)) => Err(CoreError::InvalidPlan(format!("waypoint {j} of the plan is {out:.2} m outside the geofence (z {:.2} m)", pts[j].z))),
                 None => Ok(pts),
@@ -230,20 +206,6 @@ mod tests {
     }
 
     #[test]
-    fn a_plan_that_jumps_is_infeasible() {
-        let line: Vec<Vec3> = (0..10).map(|i| Vec3::new(0.5 * i as f32, 0.0, 2.5)).collect();
-        assert_eq!(infeasible_step(&line, 8, 0.6), None);
-        let mut jump = line.clone();
-        jump[1] = Vec3::new(-4.0, -3.0, 2.5);
-        let (j, l) = infeasible_step(&jump, 8, 0.6).unwrap();
-        assert_eq!(j, 0);
-        assert!((l - 5.0).abs() < 1e-4);
-        let mut late = line;
-        late[9].x += 3.0;
-        assert_eq!(infeasible_step(&late, 8, 0.6), None, "past the checked prefix");
-    }
-
-    #[test]
     fn a_plan_that_heads_out_of_the_fence_is_rejected() {
         let (lo, hi) = (Vec3::new(-10.0, -10.0, 1.0), Vec3::new(10.0, 10.0, 6.0));
         assert_eq!(fence_excursion(&Vec3::new(0.0, 0.0, 2.5), &lo, &hi), 0.0);
@@ -262,14 +224,5 @@ mod tests {
         late[9].z = 0.0;
         assert_eq!(leaves_fence(&late, 8, &lo, &hi), None, "past the checked prefix");
         assert_eq!(leaves_fence(&[], 8, &lo, &hi), None);
-    }
-
-    #[test]
-    fn replans_from_the_plan_only_near_it() {
-        let at = |x: f32| UavState { position: Vec3::new(x, 0.0, 0.0), velocity: Vec3::new(x, 1.0, 0.0), acceleration: Vec3::zeros() };
-        assert_eq!(start_state(at(0.0), Some(at(0.5)), 1.0), at(0.5));
-        assert_eq!(start_state(at(0.0), Some(at(1.5)), 1.0), at(0.0), "too far: the measured state");
-        assert_eq!(start_state(at(0.0), None, 1.0), at(0.0));
-        assert_eq!(start_state(at(0.0), Some(at(0.5)), 0.0), at(0.0), "0 disables it");
     }
 }

@@ -143,6 +143,9 @@ pub fn setpoint_json(sp: &Setpoint, sent: &Setpoint, cpr: &CpReport, now: f64, s
     })
 }
 
+/// Step (s) of the plan samples collision prevention's tracked path follows.
+const PATH_STEP_S: f64 = 0.05;
+
 pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: Mission) {
     let period = Duration::from_secs_f64(1.0 / cfg.setpoint.rate_hz);
     if let Err(e) = crate::rt::set_realtime(cfg.setpoint.realtime_priority) {
@@ -202,7 +205,13 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
                             let inp = lock(&shared.inputs);
                             (inp.points_near(now, cpc.memory_s, &p, cp::reach(&cp_params, &p, &v, (&sp.position, &sp.velocity))), cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
                         };
-                        let ((position, velocity, acceleration), r) = cp::filter(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near, scans.as_deref());
+                        // Passing by along the tracked path reads the plan from the setpoint's time on.
+                        let ahead = plan.as_deref().filter(|_| cp_params.pass_by_tracked).map(|pl| {
+                            let horizon = cp_params.path_horizon(v.norm().max(sp.velocity.norm()));
+                            pl.ahead((now + cfg.setpoint.lead_s).min(pl.end_time()), horizon as f64, PATH_STEP_S)
+                        });
+                        let ahead = ahead.as_deref().map(|samples| cp::PlanAhead { dt: PATH_STEP_S as f32, samples });
+                        let ((position, velocity, acceleration), r) = cp::filter_along(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near, scans.as_deref(), ahead.as_ref());
                         cpr = r;
                         Setpoint { position, velocity, acceleration, ..sp }
                     }

@@ -1,7 +1,7 @@
 //! A world-frame plan anchored in time: `points[k]` is where to be at `t0 + k·dt` (points[0] is the
-//! UAV position the plan started from). Sampled by the streamer at its own clock: position is
-//! piecewise linear; velocity is interpolated between segment mid-points, so acceleration
-//! (its derivative) is piecewise constant and bounded by the plan's own second differences.
+//! UAV position the plan started from). Sampled by the streamer at its own clock as the benchmark's
+//! tracked execution samples it (`fafp_core::tracking::sample_waypoints`): position piecewise
+//! linear, velocity interpolated between segment mid-points.
 use fafp_core::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -39,27 +39,19 @@ impl TimedPlan {
         if n == 1 {
             return Some(PlanSample { position: self.points[0], velocity: Vec3::zeros(), acceleration: Vec3::zeros() });
         }
-        let s = ((t - self.t0) / self.dt).max(0.0);
-        let i = (s.floor() as usize).min(n - 2);
-        let f = (s - i as f64).clamp(0.0, 1.0) as f32;
-        let position = self.points[i] + (self.points[i + 1] - self.points[i]) * f;
-        let dt = self.dt as f32;
-        let seg_v = |j: usize| (self.points[j + 1] - self.points[j]) / dt;
-        // Segment j's velocity sits at time j + 0.5.
-        let m = s - 0.5;
-        let (velocity, acceleration) = if m <= 0.0 || n == 2 {
-            (seg_v(0), Vec3::zeros())
-        } else {
-            let j = (m.floor() as usize).min(n - 2);
-            if j + 1 > n - 2 {
-                (seg_v(n - 2), Vec3::zeros())
-            } else {
-                let g = (m - j as f64).clamp(0.0, 1.0) as f32;
-                let (a, b) = (seg_v(j), seg_v(j + 1));
-                (a + (b - a) * g, (b - a) / dt)
-            }
-        };
+        let (position, velocity, acceleration) = fafp_core::tracking::sample_waypoints(&self.points, self.dt as f32, (t - self.t0) / self.dt);
         Some(PlanSample { position, velocity, acceleration })
+    }
+
+    /// The plan every `dt` s from `from` on, `horizon` s long: (position, velocity, acceleration),
+    /// held at the last waypoint (at rest) once the plan has run out; empty for an empty plan.
+    pub fn ahead(&self, from: f64, horizon: f64, dt: f64) -> Vec<(Vec3, Vec3, Vec3)> {
+        let Some(last) = self.points.last() else { return vec![] };
+        let n = if dt > 0.0 { (horizon / dt).ceil().max(0.0) as usize + 1 } else { 1 };
+        (0..n).map(|k| match self.sample(from + k as f64 * dt) {
+            Some(s) => (s.position, s.velocity, s.acceleration),
+            None => (*last, Vec3::zeros(), Vec3::zeros()),
+        }).collect()
     }
 
     pub fn is_finite(&self) -> bool {
@@ -102,6 +94,17 @@ mod tests {
             assert!((s.acceleration.x - a).abs() < 1e-3, "{t}: {:?}", s.acceleration);
             assert!((s.velocity.x - a * t as f32).abs() < 1e-3, "{t}: {:?}", s.velocity);
         }
+    }
+
+    #[test]
+    fn ahead_samples_then_holds_at_the_end() {
+        let p = line(2.0, 11); // 2 s, ends at x = 4
+        let a = p.ahead(101.5, 1.0, 0.25);
+        assert_eq!(a.len(), 5);
+        assert!((a[0].0.x - 3.0).abs() < 1e-5 && (a[0].1.x - 2.0).abs() < 1e-4);
+        assert!((a[2].0.x - 4.0).abs() < 1e-5, "the last waypoint at the end: {:?}", a[2]);
+        assert!(a[4].0 == *p.points.last().unwrap() && a[4].1 == Vec3::zeros(), "held at rest past it");
+        assert!(TimedPlan { seq: 0, t0: 0.0, dt: 0.2, points: vec![], latency_s: 0.0 }.ahead(0.0, 1.0, 0.1).is_empty());
     }
 
     #[test]
