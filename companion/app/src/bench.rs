@@ -82,6 +82,10 @@ pub struct BenchArgs {
     /// flown state). Collisions are checked on the flown path. Not the paper's protocol.
     #[arg(long)]
     pub tracked: bool,
+    /// With --as-flown / --tracked: `companion run`'s settings from this companion.toml instead of
+    /// its defaults.
+    #[arg(long, value_name = "FILE")]
+    pub companion_config: Option<std::path::PathBuf>,
     /// Check the benchmark's calibration criteria instead of comparing methods: runs direct-chase,
     /// follow-prior and future-mpc on every ID and OOD group of the benchmark version --suite names
     /// (v2 unless it starts with `v1`), writes calibration.md / calibration.json beside the usual
@@ -157,8 +161,12 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
     let jobs: Vec<(usize, usize)> = groups.iter().enumerate().flat_map(|(g, gr)| (0..gr.scenes.len()).map(move |e| (g, e))).collect();
     let bar = ProgressBar::new((jobs.len() * a.methods.len()) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes·methods  {elapsed} (eta {eta}) {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    // `companion run`'s default planning settings, for `--as-flown`.
-    let run_cfg = fafp_runtime::config::CompanionConfig::default();
+    // `companion run`'s planning and streaming settings (its defaults or --companion-config), for
+    // --as-flown and --tracked.
+    let run_cfg = match &a.companion_config {
+        Some(p) => fafp_runtime::config::CompanionConfig::from_toml(&std::fs::read_to_string(p).with_context(|| format!("reading --companion-config {}", p.display()))?)?,
+        None => fafp_runtime::config::CompanionConfig::default(),
+    };
     let flown = &run_cfg.planning;
     let tracking = fafp_core::tracking::TrackingModel { lead_s: run_cfg.setpoint.lead_s as f32, drag_feedforward: run_cfg.setpoint.drag_feedforward_per_s as f32, ..fafp_core::tracking::TrackingModel::px4() };
     let opts = RolloutOptions {
@@ -185,7 +193,7 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             for method in &a.methods {
                 let mut planner = registry::make_planner_with(method, a.noise_scale)?;
                 if a.as_flown {
-                    planner.set_clearance_margin(flown.clearance_margin_m);
+                    flown.configure(planner.as_mut(), &gr.mission);
                 }
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);

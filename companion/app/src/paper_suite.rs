@@ -56,6 +56,7 @@ pub fn run(a: &BenchArgs, version: Version) -> Result<()> {
         trail_guide: a.trail_guide,
         as_flown: a.as_flown,
         tracked: a.tracked,
+        companion_config: a.companion_config.clone(),
     };
     for split in ["id", "ood"] {
         eprintln!("== paper suite: main {split}");

@@ -13,6 +13,11 @@ use crate::Vec3;
 pub const FEASIBLE_PREFIX_STEPS: usize = 2;
 pub const FEASIBLE_SPEED_FACTOR: f32 = 1.5;
 
+/// The longest flyable step (m) of `dt` at `max_speed`: `FEASIBLE_SPEED_FACTOR`·max_speed·Δt.
+pub fn max_step(max_speed: f32, dt: f32) -> f32 {
+    FEASIBLE_SPEED_FACTOR * max_speed * dt
+}
+
 /// The first of the first `steps` steps of `points` (start first) longer than `max_step`, with its
 /// length (pure).
 pub fn infeasible_step(points: &[Vec3], steps: usize, max_step: f32) -> Option<(usize, f32)> {
@@ -22,7 +27,7 @@ pub fn infeasible_step(points: &[Vec3], steps: usize, max_step: f32) -> Option<(
 /// `Err(InvalidPlan)` naming the step when `points` (the start, then the plan's waypoints every
 /// `dt`) has an infeasible step in its executable prefix of `k_exec` steps per replan.
 pub fn check_prefix(points: &[Vec3], max_speed: f32, dt: f32, k_exec: usize) -> Result<()> {
-    let max_step = FEASIBLE_SPEED_FACTOR * max_speed * dt;
+    let max_step = max_step(max_speed, dt);
     match infeasible_step(points, FEASIBLE_PREFIX_STEPS * k_exec, max_step) {
         Some((j, len)) => Err(CoreError::InvalidPlan(format!("step {j} of the plan is {len:.2} m in {dt} s (at most {max_step:.2} m)"))),
         None => Ok(()),

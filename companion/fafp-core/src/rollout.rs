@@ -87,6 +87,10 @@ pub trait Planner: Send {
     /// `companion run` adds its `planning.clearance_margin_m` here. Planners without a clearance
     /// notion (direct-chase, the unrepaired flow planners) ignore it.
     fn set_clearance_margin(&mut self, _margin: f32) {}
+    /// The longest step (m) the safety repair may leave between consecutive waypoints of the
+    /// executable prefix (it never lengthens one beyond this): `companion run` passes its plan check's
+    /// bound when `planning.repair_max_step` is on. Planners without a repair ignore it.
+    fn set_max_step(&mut self, _max_step: f32) {}
 }
 
 /// What a predictor sees. All vectors in the ego frame.

@@ -326,4 +326,7 @@ impl Planner for FlowPlanner {
     fn set_clearance_margin(&mut self, margin: f32) {
         self.config = self.config.with_clearance_margin(margin);
     }
+    fn set_max_step(&mut self, max_step: f32) {
+        self.config = self.config.with_max_step(max_step);
+    }
 }

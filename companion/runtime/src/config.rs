@@ -237,6 +237,11 @@ pub struct PlanningCfg {
     /// does not fly its plan exactly, as the benchmark's execution does (mission_configs/companion.toml).
     #[serde(default = "d_clearance_margin")]
     pub clearance_margin_m: f32,
+    /// Bound the safety repair's steps by the plan check's (1.5 × max speed × Δt): the repair never
+    /// makes the executable prefix jump, so the plan is not rejected for it
+    /// (`fafp_core::flow::rsepss::RsepssConfig::max_step`).
+    #[serde(default)]
+    pub repair_max_step: bool,
     /// Replan from where the current plan says the vehicle should be (position, velocity,
     /// acceleration at "now") instead of the measured state, while the two are closer than this
     /// (m): consecutive plans then join without a setpoint jump. 0 = always from the measured state.
@@ -549,6 +554,15 @@ macro_rules! empty_default {
 empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, CollisionPreventionCfg, MonitorCfg, LogCfg);
 
 impl PlanningCfg {
+    /// What `companion run` sets on its planner, and `companion bench --as-flown` on every method:
+    /// the clearance margin and, with `repair_max_step`, the repair's step bound.
+    pub fn configure(&self, planner: &mut dyn fafp_core::rollout::Planner, mission: &fafp_core::mission::Mission) {
+        planner.set_clearance_margin(self.clearance_margin_m);
+        if self.repair_max_step {
+            planner.set_max_step(fafp_core::feasibility::max_step(mission.uav.max_speed, mission.rollout.dt));
+        }
+    }
+
     /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
     /// RSEPSS d_safe + `clearance_margin_m`.
     pub fn shaping(&self) -> fafp_core::smoothing::Shaping {

@@ -78,7 +78,7 @@ impl Companion {
 
         let period = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
         let mut planner = planner;
-        planner.set_clearance_margin(cfg.planning.clearance_margin_m);
+        cfg.planning.configure(planner.as_mut(), &mission);
         let planning = Planning {
             mission: mission.clone(),
             planner,

@@ -63,6 +63,14 @@ pub struct RsepssConfig {
     /// state advances from a guarded candidate (the paper's embedding, extended to the guard), not
     /// only the final trajectory. Our extension.
     pub guard_every_step: bool,
+    /// A repair move (of a point, a pair or a spread neighbour) is kept only if it leaves each of the
+    /// prefix's steps it touches (the anchor's included) no longer than this (m) or than the step was:
+    /// the repair never makes the executable prefix jump. `None` = unbounded (the paper). Embedded in
+    /// every sampling step, an unbounded repair beside a tree moved the first waypoint 2 m per step
+    /// and the network followed it, 4.6 m from the vehicle after 12 steps (`companion run` rejects
+    /// such a plan; `bench --as-flown`). The Laplacian smoothing pass after it (weight 0.05) is not
+    /// bounded. Our extension.
+    pub max_step: Option<f32>,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -71,7 +79,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false, max_step: None }
     }
 }
 
@@ -175,6 +183,15 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         Some(best)
     };
     let prev_of = |out: &[Vec3], j: usize| if j == 0 { anchor } else { out[j - 1] };
+    // Whether `out` with point j at `cand` keeps the steps into and out of j within `max_step` (or no
+    // longer than they were).
+    let steps_ok = |out: &[Vec3], j: usize, cand: &Vec3| match cfg.max_step {
+        None => true,
+        Some(m) => {
+            let within = |a: &Vec3, old: &Vec3, new: &Vec3| (new - a).norm() <= m.max((old - a).norm()) + 1e-5;
+            within(&prev_of(out, j), &out[j], cand) && out.get(j + 1).map_or(true, |b| within(b, &out[j], cand))
+        }
+    };
     let clear_j = |out: &[Vec3], j: usize| worst(&prev_of(out, j), &out[j]).map_or(f32::INFINITY, |w| w.0);
     let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger - clear_j(out, j)).max(0.0);
     rep.max_risk_before = (0..k).map(|j| risk_j(&out, j)).fold(0.0, f32::max);
@@ -214,7 +231,13 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
                 let (hp, hq) = (hinge(&prev), hinge(&q));
                 for _ in 0..5 {
                     let (np, nq) = (prev + dp, q + dq);
-                    if hinge(&np) <= hp && hinge(&nq) <= hq && worst(&np, &nq).map_or(true, |w| w.0 > d) {
+                    let steps = cfg.max_step.is_none() || {
+                        let mut t = out.clone();
+                        let a = steps_ok(&t, j - 1, &np);
+                        t[j - 1] = np;
+                        a && steps_ok(&t, j, &nq)
+                    };
+                    if steps && hinge(&np) <= hp && hinge(&nq) <= hq && worst(&np, &nq).map_or(true, |w| w.0 > d) {
                         out[j - 1] = np;
                         out[j] = nq;
                         moved[j - 1] = true;
@@ -231,7 +254,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
             let d_point = clearance(&q);
             for _ in 0..5 {
                 let cand = q + u * eta;
-                let ok = clearance(&cand) >= d_point && (!cfg.segments || worst(&prev, &cand).map_or(true, |w| w.0 >= d));
+                let ok = clearance(&cand) >= d_point && (!cfg.segments || worst(&prev, &cand).map_or(true, |w| w.0 >= d)) && steps_ok(&out, j, &cand);
                 if ok {
                     out[j] = cand;
                     moved[j] = true;
@@ -240,7 +263,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
                         for (c, w) in [(j.wrapping_sub(2), 0.25), (j.wrapping_sub(1), 0.5), (j + 1, 0.5), (j + 2, 0.25)] {
                             if c < k {
                                 let n = out[c] + delta * w;
-                                if clearance(&n) >= clearance(&out[c]) {
+                                if clearance(&n) >= clearance(&out[c]) && steps_ok(&out, c, &n) {
                                     out[c] = n;
                                 }
                             }
@@ -302,6 +325,35 @@ mod tests {
         for j in cfg.k_corr..64 {
             assert_eq!(r[j], t[j], "point {j} beyond K_corr changed");
         }
+    }
+
+    #[test]
+    fn bounded_steps_keep_a_prefix_that_starts_beside_a_tree_from_jumping() {
+        // A slow prefix (0.2 m steps) from a start 0.35 m from a tree, repaired again and again as the
+        // embedded sampler does: with max_step no step grows beyond it (but for the unbounded
+        // smoothing pass's few cm), and no point's hinge risk rises.
+        let tree: Vec<Vec3> = (0..24).map(|i| {
+            let a = i as f32 * std::f32::consts::TAU / 24.0;
+            Vec3::new(0.6 + 0.2 * a.cos(), 0.35 + 0.2 * a.sin(), 0.0)
+        }).collect();
+        let prefix: Vec<Vec3> = (1..=64).map(|i| Vec3::new(0.2 * i as f32, 0.0, 0.0)).collect();
+        let cfg = RsepssConfig { max_step: Some(0.5), ..RsepssConfig::segments_spread() };
+        let cfg = RsepssConfig { pair: true, ..cfg };
+        let hinge = |q: &Vec3| (cfg.d_safe - tree.iter().map(|o| (q - o).norm()).fold(f32::INFINITY, f32::min)).max(0.0);
+        let mut x = prefix.clone();
+        for _ in 0..12 {
+            let (r, _) = rsepss(&x, &tree, Vec3::zeros(), &cfg).unwrap();
+            for (a, b) in r.iter().zip(&x).take(cfg.k_corr) {
+                assert!(hinge(a) <= hinge(b) + 1e-4, "hinge rose: {a} from {b}");
+            }
+            x = r;
+        }
+        let mut prev = Vec3::zeros();
+        for q in x.iter().take(cfg.k_corr + 1) {
+            assert!((q - prev).norm() <= 0.55, "step {} m to {q}", (q - prev).norm());
+            prev = *q;
+        }
+        assert!(x[..cfg.k_corr].iter().zip(&prefix).any(|(a, b)| a != b), "the repair still moves points");
     }
 
     #[test]

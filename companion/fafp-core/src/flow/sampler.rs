@@ -140,6 +140,14 @@ fn sfm_correct(x: &[Vec3], u: &[Vec3], model: &dyn Clearance, c: &CbfConfig) -> 
 }
 
 impl SamplerConfig {
+    /// The same configuration with the repair's steps bounded ([`RsepssConfig::max_step`]).
+    pub fn with_max_step(mut self, max_step: f32) -> Self {
+        if let Safety::Embedded(r) | Safety::PostHoc(r) = &mut self.safety {
+            r.max_step = Some(max_step);
+        }
+        self
+    }
+
     /// The same configuration with `margin` (m) added to its safety distances.
     pub fn with_clearance_margin(mut self, margin: f32) -> Self {
         let m = margin.max(0.0);
@@ -244,6 +252,10 @@ impl Planner for FlowPlanner {
 
     fn set_clearance_margin(&mut self, margin: f32) {
         self.config = self.config.with_clearance_margin(margin);
+    }
+
+    fn set_max_step(&mut self, max_step: f32) {
+        self.config = self.config.with_max_step(max_step);
     }
 }
 
