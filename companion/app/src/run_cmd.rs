@@ -78,12 +78,46 @@ pub struct RunArgs {
     arm: bool,
 }
 
-fn parse_vec3(s: &str) -> std::result::Result<[f32; 3], String> {
+pub fn parse_vec3(s: &str) -> std::result::Result<[f32; 3], String> {
     let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>().map_err(|e| format!("`{x}`: {e}"))).collect::<std::result::Result<_, _>>()?;
     match v.as_slice() {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
         _ => Err(format!("expected x,y,z (three finite numbers), got `{s}`")),
     }
+}
+
+/// The runtime config from `path` (strict), or the built-in defaults.
+pub fn load_config(path: Option<&PathBuf>) -> Result<CompanionConfig> {
+    match path {
+        Some(p) => CompanionConfig::from_toml(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+            .with_context(|| format!("config {}", p.display())),
+        None => Ok(CompanionConfig::default()),
+    }
+}
+
+/// The mission from `path`, or for a real vehicle the config's [flight] limits and altitude with
+/// the paper's rollout.
+pub fn load_mission(path: Option<&PathBuf>, cfg: &CompanionConfig) -> Result<Mission> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))
+        }
+        None => {
+            let f = &cfg.flight;
+            Mission::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")
+        }
+    }
+}
+
+/// With a scene: its home (the default of `home_enu`) and, unless given, its mission's file.
+pub fn scene_defaults(scene: &PathBuf, home_enu: &mut Option<[f32; 3]>, mission: &mut Option<PathBuf>) -> Result<()> {
+    let (home, name) = read_scene(scene)?;
+    home_enu.get_or_insert(home);
+    if mission.is_none() {
+        *mission = Some(find_mission(&name, scene)?);
+    }
+    Ok(())
 }
 
 /// (home_enu, mission name) from a scene file.
@@ -108,21 +142,13 @@ fn find_mission(name: &str, scene: &std::path::Path) -> Result<PathBuf> {
 
 pub fn run(mut a: RunArgs) -> Result<()> {
     if let Some(scene) = &a.scene {
-        let (home, name) = read_scene(scene)?;
-        a.home_enu.get_or_insert(home);
-        if a.mission.is_none() {
-            a.mission = Some(find_mission(&name, scene)?);
-        }
+        scene_defaults(scene, &mut a.home_enu, &mut a.mission)?;
     }
     if let (None, Some(out)) = (&a.log, &a.out) {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         a.log = Some(out.join("flight.mcap").to_string_lossy().into_owned());
     }
-    let base = match &a.config {
-        Some(p) => CompanionConfig::from_toml(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-            .with_context(|| format!("config {}", p.display()))?,
-        None => CompanionConfig::default(),
-    };
+    let base = load_config(a.config.as_ref())?;
     let cfg = base
         .apply(Overrides {
             mavlink_url: a.mavlink,
@@ -137,17 +163,7 @@ pub fn run(mut a: RunArgs) -> Result<()> {
             arm: a.arm.then_some(true),
         })
         .context("command-line overrides")?;
-    let mission = match &a.mission {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))?
-        }
-        // A real vehicle: limits and altitude from the config's [flight], the paper's rollout.
-        None => {
-            let f = &cfg.flight;
-            Mission::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")?
-        }
-    };
+    let mission = load_mission(a.mission.as_ref(), &cfg)?;
     let planner = registry::make_planner(&cfg.planner)?;
     let predictor = registry::make_predictor_named(&cfg.predictor)?;
     eprintln!("companion run: planner {}, predictor {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",

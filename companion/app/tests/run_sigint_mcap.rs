@@ -57,5 +57,19 @@ fn sigint_finalises_log_with_matching_counts() {
     let out = Command::new(bin()).args(["log", "summary", log.to_str().unwrap()]).output().unwrap();
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("complete: true"));
+    // `companion log replay` plans again on the logged inputs, with the flight's settings, exactly
+    // as the flight did.
+    let root = root();
+    let out = Command::new(bin())
+        .args(["log", "replay", log.to_str().unwrap(), "--json", "--planner", "direct-chase", "--home-enu", "-2,0,0"])
+        .args(["--config", &format!("{root}/mission_configs/companion.toml"), "--mission", &format!("{root}/mission_configs/id_forest_medium.toml")])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["replans"].as_u64(), Some(n("/plan") + r["logged_failures"].as_u64().unwrap()));
+    assert!(r["replans"].as_u64().unwrap() >= 3);
+    assert_eq!(r["same_outcome"], r["replans"], "{r}");
+    assert_eq!(r["same_plan"].as_u64(), Some(n("/plan")), "{r}");
     let _ = std::fs::remove_dir_all(&dir);
 }

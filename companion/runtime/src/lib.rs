@@ -33,6 +33,7 @@ pub mod mcap_log;
 pub mod monitor;
 pub mod offboard;
 pub mod planning_loop;
+pub mod replay;
 pub mod rt;
 pub mod runtime;
 pub mod setpoint;

@@ -6,6 +6,7 @@
 //! holds) unless its checked prefix now runs into a perceived point ([`runs_into`]), which drops
 //! it. Stale inputs drop the plan at once.
 use crate::codec::plan_msg::encode_plan;
+use crate::config::CompanionConfig;
 use crate::mcap_log::Topic;
 use crate::shared::{lock, Shared};
 use crate::timed_plan::TimedPlan;
@@ -35,6 +36,34 @@ pub struct Planning {
     /// The setpoint clamp's geofence box (scene ENU, the altitude band in z): a plan's checked
     /// prefix must not head out of it ([`leaves_fence`]).
     pub fence: (Vec3, Vec3),
+}
+
+impl Planning {
+    /// The planning half of `companion run`, from its config and mission (`companion replay` builds
+    /// the same from a flight's config).
+    pub fn new(cfg: &CompanionConfig, mission: Mission, mut planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Self {
+        let r = &mission.rollout;
+        let period_s = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
+        cfg.planning.configure(planner.as_mut(), &mission);
+        let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, mission.uav.radius, r.track_tolerance));
+        let clamp = crate::streamer::clamp_limits(&cfg.setpoint, &mission);
+        Planning {
+            period_s,
+            min_period_s: cfg.planning.min_period_s,
+            replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
+            shaping: cfg.planning.shaping(),
+            trail_guide,
+            fence: (clamp.box_min, clamp.box_max),
+            mission,
+            planner,
+            predictor,
+        }
+    }
+
+    /// How many target samples the input store must keep for [`ReplanInput::history`].
+    pub fn history_samples(&self) -> usize {
+        fafp_core::trail_guide::samples_kept(self.trail_guide.as_ref(), self.mission.rollout.history)
+    }
 }
 
 pub use fafp_core::tracking::start_state;
@@ -80,6 +109,60 @@ pub fn due(since_last: Option<f64>, have_valid_plan: bool, period: f64, min_peri
     }
 }
 
+/// What one replan is given, as the loop reads it from the shared state (and `companion replay`
+/// from a flight log): the target's world-frame history (oldest first, the trail guide's samples
+/// included), the perceived obstacle points, the vehicle's measured state and heading, and the
+/// current plan's state at this time, if a plan is being flown.
+pub struct ReplanInput<'a> {
+    pub history: &'a [Vec3],
+    pub points: &'a [[f32; 3]],
+    pub measured: UavState,
+    pub yaw: f32,
+    pub planned: Option<UavState>,
+    pub replan_index: usize,
+}
+
+/// What one replan produced: the plan's world points (the start state first) or why it was
+/// rejected, the predictor + planner wall time (s), and whether the trail guide steered it.
+pub struct Replanned {
+    pub result: std::result::Result<Vec<Vec3>, CoreError>,
+    pub latency_s: f64,
+    pub trail_guided: bool,
+}
+
+/// One replan: observe exactly as the benchmark does, predict and plan, shape the plan, and check
+/// that the vehicle can fly its prefix and that it stays in the geofence. The planning loop and
+/// `companion replay` both call this, so a replayed flight plans as the flight did.
+pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
+    let r = &p.mission.rollout;
+    let uav = start_state(input.measured, input.planned, p.replan_from_plan_within_m);
+    let index = PointIndex::new(input.points);
+    let (obs, guide_back) = observe_guided(&p.mission, &uav, input.yaw, input.history, &index, p.trail_guide.as_ref());
+    let started = Instant::now();
+    let result = predict_and_plan(&p.mission, &obs, p.planner.as_mut(), p.predictor.as_ref(), input.replan_index, 0.0);
+    let latency_s = started.elapsed().as_secs_f64();
+    // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
+    let result = result.and_then(|ego| {
+        let ego = p.shaping.apply(ego, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -obs.frame.origin.z);
+        let mut pts = Vec::with_capacity(ego.len() + 1);
+        pts.push(uav.position);
+        pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
+        fafp_core::feasibility::check_prefix(&pts, p.mission.uav.max_speed, r.dt, r.k_exec)?;
+        let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
+        match leaves_fence(&pts, steps, &p.fence.0, &p.fence.1) {
+            Some((j, out)) => Err(CoreError::InvalidPlan(format!("waypoint {j} of the plan is {out:.2} m outside the geofence (z {:.2} m)", pts[j].z))),
+            None => Ok(pts),
+        }
+    });
+    Replanned { result, latency_s, trail_guided: guide_back > 0 }
+}
+
+/// After a failed replan: the waypoint of the kept plan (its checked prefix from `now`) that runs
+/// into a perceived point, if any; the plan is then dropped.
+pub fn kept_plan_runs_into(p: &Planning, plan: &TimedPlan, now: f64, points: &[[f32; 3]]) -> Option<usize> {
+    runs_into(plan, now, FEASIBLE_PREFIX_STEPS * p.mission.rollout.k_exec, points, p.mission.uav.radius)
+}
+
 pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     let r = p.mission.rollout.clone();
     p.planner.reset();
@@ -87,7 +170,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     let mut replan_index = 0usize;
     let mut yaw = 0.0f32;
     let mut seq = 0u64;
-    let trail_samples = fafp_core::trail_guide::samples_kept(p.trail_guide.as_ref(), r.history);
+    let trail_samples = p.history_samples();
     while !shared.shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(10));
         let now = shared.clock.now();
@@ -121,30 +204,13 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             .as_ref()
             .and_then(|pl| pl.sample(now))
             .map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
-        let uav = start_state(UavState { position, velocity, acceleration }, planned, p.replan_from_plan_within_m);
-        let index = PointIndex::new(&points);
-        let (obs, guide_back) = observe_guided(&p.mission, &uav, yaw, &history, &index, p.trail_guide.as_ref());
-        let started = Instant::now();
-        let result = predict_and_plan(&p.mission, &obs, p.planner.as_mut(), p.predictor.as_ref(), replan_index, 0.0);
-        let latency = started.elapsed().as_secs_f64();
+        let input = ReplanInput { history: &history, points: &points, measured: UavState { position, velocity, acceleration }, yaw, planned, replan_index };
+        let Replanned { result, latency_s: latency, trail_guided } = replan(&mut p, &input);
         replan_index += 1;
         last_plan_at = Some(now);
-        // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
-        let result = result.and_then(|ego| {
-            let ego = p.shaping.apply(ego, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -obs.frame.origin.z);
-            let mut pts = Vec::with_capacity(ego.len() + 1);
-            pts.push(uav.position);
-            pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
-            fafp_core::feasibility::check_prefix(&pts, p.mission.uav.max_speed, r.dt, r.k_exec)?;
-            let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
-            match leaves_fence(&pts, steps, &p.fence.0, &p.fence.1) {
-                Some((j, out)) => Err(CoreError::InvalidPlan(format!("waypoint {j} of the plan is {out:.2} m outside the geofence (z {:.2} m)", pts[j].z))),
-                None => Ok(pts),
-            }
-        });
         let mut rep = lock(&shared.report);
         rep.replans += 1;
-        rep.trail_guided += u64::from(guide_back > 0);
+        rep.trail_guided += u64::from(trail_guided);
         rep.last_latency_s = latency;
         rep.max_latency_s = rep.max_latency_s.max(latency);
         rep.sum_latency_s += latency;
@@ -169,9 +235,8 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
                 shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "planner_error", "error": e.to_string()}));
                 // The last valid plan is kept only while it stays clear of what is perceived now;
                 // otherwise the streamer holds until a new plan is valid.
-                let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
                 let kept = lock(&shared.plan).clone();
-                if let Some(k) = kept.and_then(|pl| runs_into(&pl, now, steps, &points, p.mission.uav.radius)) {
+                if let Some(k) = kept.and_then(|pl| kept_plan_runs_into(&p, &pl, now, &points)) {
                     lock(&shared.plan).take();
                     lock(&shared.report).plans_dropped += 1;
                     shared.log.log_json(Topic::Events, now, &serde_json::json!({"stamp": now, "event": "plan_dropped", "reason": format!("waypoint {k} of the kept plan is within the UAV radius of a perceived point")}));

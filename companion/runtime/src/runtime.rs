@@ -20,7 +20,6 @@ use crate::mcap_log::{self, LogCounts, LogHandle, LogSender, Topic};
 use crate::planning_loop::{self, Planning};
 use crate::shared::{lock, Report, Shared};
 use crate::{monitor, streamer, zenoh_io};
-use fafp_core::trail_guide::TrailGuide;
 use fafp_core::mission::Mission;
 use fafp_core::rollout::{Planner, Predictor};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -55,9 +54,9 @@ impl Companion {
             if cfg.log.path.is_empty() { (LogSender::disabled(), None) } else { mcap_log::start(&cfg.log).map(|(s, h)| (s, Some(h)))? };
         let link = Arc::new(Link::open(&cfg.mavlink, Duration::from_millis(100))?);
         let session = zenoh_io::open(&cfg.zenoh)?;
+        let planning = Planning::new(&cfg, mission.clone(), planner, predictor);
         let r = &mission.rollout;
-        let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, mission.uav.radius, r.track_tolerance));
-        let trail_samples = fafp_core::trail_guide::samples_kept(trail_guide.as_ref(), r.history);
+        let trail_samples = planning.history_samples();
         let shared = Arc::new(Shared {
             clock: UnixClock::new(),
             frames: Frames::new(cfg.home_enu),
@@ -76,23 +75,6 @@ impl Companion {
         let (sh, ln) = (shared.clone(), link.clone());
         others.push(spawn("mav-rx", move || rx_loop(sh, ln))?);
 
-        let period = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
-        let mut planner = planner;
-        cfg.planning.configure(planner.as_mut(), &mission);
-        let planning = Planning {
-            mission: mission.clone(),
-            planner,
-            predictor,
-            period_s: period,
-            min_period_s: cfg.planning.min_period_s,
-            replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
-            shaping: cfg.planning.shaping(),
-            trail_guide,
-            fence: {
-                let c = streamer::clamp_limits(&cfg.setpoint, &mission);
-                (c.box_min, c.box_max)
-            },
-        };
         let (sh, ses, plan_key) = (shared.clone(), session.clone(), zenoh_io::key(&prefix, "plan"));
         let sink: planning_loop::PlanSink = Box::new(move |b: &[u8]| zenoh_io::put(&ses, &plan_key, b.to_vec()));
         others.push(spawn("planning", move || planning_loop::run(sh, planning, sink))?);
