@@ -6,12 +6,12 @@ use crate::registry;
 use crate::report::{self, EpisodeRow};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use fafp_core::contact_diagnosis::{diagnose, Cause, Contact};
-use fafp_core::metrics::episode_metrics;
-use fafp_core::mission::Mission;
-use fafp_core::rollout::{run_episode, EpisodeContext, RolloutOptions};
-use fafp_core::trail_guide::TrailGuide;
-use fafp_core::scene::{generate_group, Scene};
+use fafp_bench::contact_diagnosis::{diagnose, Cause, Contact};
+use fafp_bench::metrics::episode_metrics;
+use fafp_bench::mission::Mission;
+use fafp_bench::rollout::{run_episode, EpisodeContext, RolloutOptions};
+use fafp_plan::trail_guide::TrailGuide;
+use fafp_bench::scene::{generate_group, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -49,11 +49,11 @@ pub struct BenchArgs {
     /// `constant-velocity`, or `oracle` (the target's true future; the predictor ablation's bound).
     #[arg(long, default_value = registry::DEFAULT_PREDICTOR)]
     pub predictor: String,
-    /// Temperature of the flow planners' initial noise (default: the fixed 0.25, chosen on episode
-    /// seed 7; 1 = the textbook N(0, I); 0 samples the network's deterministic mean path). Every
-    /// other method ignores it.
-    #[arg(long, default_value_t = fafp_core::flow::sampler::NOISE_SCALE)]
-    pub noise_scale: f32,
+    /// Temperature of the flow planners' initial noise instead of each method's own (every preset:
+    /// the fixed 0.25, chosen on episode seed 7; 1 = the textbook N(0, I); 0 samples the network's
+    /// deterministic mean path). Every other method ignores it.
+    #[arg(long)]
+    pub noise_scale: Option<f32>,
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
@@ -69,14 +69,14 @@ pub struct BenchArgs {
     pub trail_guide: bool,
     /// Plan as `companion run` flies with its default configuration (mission_configs/companion.toml,
     /// [planning]): every method's clearances widened by `clearance_margin_m` and each plan eased in
-    /// and smoothed before it is executed (`fafp_core::smoothing::Shaping`), and a plan whose
+    /// and smoothed before it is executed (`fafp_plan::smoothing::Shaping`), and a plan whose
     /// executable prefix jumps farther than the vehicle can fly rejected as a failed replan
-    /// (`fafp_core::feasibility`). Plans are still executed exactly (no collision prevention, no
+    /// (`fafp_plan::safety::feasibility`). Plans are still executed exactly (no collision prevention, no
     /// tracking error); not the paper's protocol.
     #[arg(long)]
     pub as_flown: bool,
     /// Fly each plan's executable prefix through a model of a multicopter behind PX4's position and
-    /// velocity loops (`fafp_core::tracking`: PX4 v1.16 gains, the SIH quadrotor's drag, a lagged
+    /// velocity loops (`fafp_bench::tracking`: PX4 v1.16 gains, the SIH quadrotor's drag, a lagged
     /// response, streamed as `companion run` streams) instead of exactly, and replan as `companion
     /// run` does (from the plan while within planning.replan_from_plan_within_m of it, else from the
     /// flown state). Collisions are checked on the flown path. Not the paper's protocol.
@@ -133,8 +133,10 @@ pub fn prepare(a: &BenchArgs) -> Result<Vec<Group>> {
     if a.methods.is_empty() {
         bail!("--methods is empty");
     }
-    if !(a.noise_scale.is_finite() && a.noise_scale >= 0.0) {
-        bail!("--noise-scale must be a finite number ≥ 0, got {}", a.noise_scale);
+    if let Some(s) = a.noise_scale {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--noise-scale must be a finite number ≥ 0, got {s}");
+        }
     }
     for name in &a.methods {
         registry::make_planner_with(name, a.noise_scale)?;
@@ -168,7 +170,7 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
         None => fafp_runtime::config::CompanionConfig::default(),
     };
     let flown = &run_cfg.planning;
-    let tracking = fafp_core::tracking::TrackingModel { lead_s: run_cfg.setpoint.lead_s as f32, drag_feedforward: run_cfg.setpoint.drag_feedforward_per_s as f32, ..fafp_core::tracking::TrackingModel::px4() };
+    let tracking = fafp_bench::tracking::TrackingModel { lead_s: run_cfg.setpoint.lead_s as f32, drag_feedforward: run_cfg.setpoint.drag_feedforward_per_s as f32, ..fafp_bench::tracking::TrackingModel::px4() };
     let opts = RolloutOptions {
         future_bias: a.future_bias,
         record_plans: a.contacts,
@@ -193,7 +195,7 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             for method in &a.methods {
                 let mut planner = registry::make_planner_with(method, a.noise_scale)?;
                 if a.as_flown {
-                    flown.configure(planner.as_mut(), &gr.mission);
+                    flown.configure(planner.as_mut(), &gr.mission.replan_setup());
                 }
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
@@ -285,7 +287,7 @@ fn write_contacts(out: &std::path::Path, contacts: &[ContactRow], methods: &[Str
             md += &format!("| {split} | {m} | {} | {} | {} | {} | {} | {} |\n", rows.len(), first.len(), by(Cause::Fallback), by(Cause::Unseen), by(Cause::Model), by(Cause::Repair));
         }
     }
-    md += "\nCells: collided steps (episodes whose first contact had that cause). Causes: fafp_core::contact_diagnosis.\n";
+    md += "\nCells: collided steps (episodes whose first contact had that cause). Causes: fafp_bench::contact_diagnosis.\n";
     std::fs::write(out.join("contacts.md"), md).with_context(|| format!("writing {}/contacts.md", out.display()))?;
     Ok(())
 }

@@ -1,5 +1,5 @@
 //! The wall clock injected into the pure core.
-use fafp_core::rollout::Clock;
+use fafp_bench::rollout::Clock;
 use std::time::Instant;
 
 pub struct WallClock(Instant);

@@ -9,14 +9,14 @@ use crate::missions;
 use crate::registry;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use fafp_core::expert::dataset::{first_effective, mission_quota, scene_id, split_scenes, training_mission, SPLIT_SEED, TRAIN_EPISODE_SEED};
-use fafp_core::expert::episode::{driven_episode, expert_episode};
-use fafp_core::expert::follow::ExpertConfig;
-use fafp_core::expert::PlannerKind;
-use fafp_core::flow::sampler::UNIT_NOISE_SCALE;
-use fafp_core::mission::Mission;
-use fafp_core::rollout::EpisodeContext;
-use fafp_core::scene::generate_candidate;
+use fafp_expert::dataset::{first_effective, mission_quota, scene_id, split_scenes, training_mission, SPLIT_SEED, TRAIN_EPISODE_SEED};
+use fafp_expert::episode::{driven_episode, expert_episode};
+use fafp_expert::follow::ExpertConfig;
+use fafp_expert::PlannerKind;
+use fafp_plan::flow::sampler::UNIT_NOISE_SCALE;
+use fafp_bench::mission::Mission;
+use fafp_bench::rollout::EpisodeContext;
+use fafp_bench::scene::generate_candidate;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -114,7 +114,7 @@ fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig,
     let records: Vec<_> = match driver {
         Some(name) => {
             // The DAgger round behind the shipped weights drove the learner at unit temperature.
-            let mut d = registry::make_planner_with(name, UNIT_NOISE_SCALE)?;
+            let mut d = registry::make_planner_with(name, Some(UNIT_NOISE_SCALE))?;
             driven_episode(&ctx, m, &e.id, planners, cfg, &clock, d.as_mut(), registry::make_predictor_named(predictor)?.as_ref())
         }
         None => planners.iter().flat_map(|&k| expert_episode(&ctx, m, &e.id, k, cfg, &clock)).collect(),
@@ -153,7 +153,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     }
     if let Some(d) = &a.driver {
         // Fail before the scene loop when the driver (or its weights) is unavailable.
-        registry::make_planner_with(d, UNIT_NOISE_SCALE).with_context(|| format!("--driver {d}"))?;
+        registry::make_planner_with(d, Some(UNIT_NOISE_SCALE)).with_context(|| format!("--driver {d}"))?;
         registry::make_predictor_named(&a.predictor).context("--predictor")?;
     }
     if let Some(t) = a.threads {
@@ -220,7 +220,7 @@ pub fn run(a: DataArgs) -> Result<()> {
         .collect();
     let new_records: usize = new_t.values().map(|t| t.records).sum();
     let manifest = serde_json::json!({
-        "schema": fafp_core::expert::episode::RECORD_SCHEMA,
+        "schema": fafp_expert::episode::RECORD_SCHEMA,
         "command": std::env::args().collect::<Vec<_>>().join(" "),
         "scene_seed": a.seed,
         "split_seed": SPLIT_SEED,

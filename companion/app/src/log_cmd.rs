@@ -74,8 +74,8 @@ pub fn run(a: LogArgs) -> Result<()> {
             let cfg = run_cmd::load_config(config.as_ref())?
                 .apply(Overrides { home_enu, planner, predictor, ..Default::default() })
                 .context("command-line overrides")?;
-            let m = run_cmd::load_mission(mission.as_ref(), &cfg)?;
-            let planning = fafp_runtime::planning_loop::Planning::new(&cfg, m, registry::make_planner(&cfg.planner)?, registry::make_predictor_named(&cfg.predictor)?);
+            let setup = run_cmd::load_setup(mission.as_ref(), &cfg)?;
+            let planning = fafp_runtime::planning_loop::Planning::new(&cfg, setup, registry::make_planner(&cfg.planner)?, registry::make_predictor_named(&cfg.predictor)?);
             let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
             let s = fafp_runtime::replay::replay(&cfg, planning, &bytes).with_context(|| format!("replaying {}", file.display()))?;
             if json {

@@ -1,12 +1,13 @@
 //! `companion` — the FAFP companion-computer application.
 //!
 //! Flight: `run` (Zenoh inputs → planner → 20 Hz PX4 offboard setpoints, MCAP log), `monitor`, `log`,
-//! `scene`. With the default feature `lab` also the laboratory: `bench` (the fixed ID/OOD benchmark,
+//! `method`, `scene`. With the default feature `lab` also the laboratory: `bench` (the fixed ID/OOD benchmark,
 //! its calibration and the paper suite), `plot`, `data` (expert demonstrations), `train` and
 //! `train-predictor`. `cargo build --release -p companion --no-default-features` builds the flight
 //! binary alone (no benchmark, plotting or training code; docs/GUIDE.md, "Deploy on a vehicle").
-//! The binary owns all I/O; planning lives in `fafp-core`.
+//! The binary owns all I/O; the methods live in `fafp-plan`, the benchmark in `fafp-bench`.
 mod log_cmd;
+mod method_cmd;
 // Both serve the flight commands and the laboratory; parts are unused in a flight-only build.
 #[cfg_attr(not(feature = "lab"), allow(dead_code))]
 mod missions;
@@ -63,6 +64,8 @@ enum Cmd {
     Data(data_cmd::DataArgs),
     /// Fly: Zenoh inputs → planner → 20 Hz PX4 offboard setpoints over MAVLink, MCAP flight log.
     Run(run_cmd::RunArgs),
+    /// List the method presets, or print one (or a method file) as the TOML of a method file.
+    Method(method_cmd::MethodArgs),
     /// Inspect an MCAP flight log (`companion log summary FILE`).
     Log(log_cmd::LogArgs),
     /// Watch a running companion over Zenoh, read-only: status, plan, setpoint, live (or --json).
@@ -87,6 +90,7 @@ fn main() {
         Cmd::Data(a) => data_cmd::run(a),
         Cmd::Run(a) => run_cmd::run(a),
         Cmd::Log(a) => log_cmd::run(a),
+        Cmd::Method(a) => method_cmd::run(a),
         Cmd::Monitor(a) => monitor_cmd::run(a),
         #[cfg(feature = "lab")]
         Cmd::Train(a) => train_cmd::run(a),

@@ -1,7 +1,7 @@
 //! Mission loading: files given on the command line, or the benchmark's missions embedded in the
 //! binary (identical to mission_configs/, checked by a test) so the binary runs anywhere.
 use anyhow::{bail, Context, Result};
-use fafp_core::mission::Mission;
+use fafp_bench::mission::Mission;
 use std::path::Path;
 
 /// (file name, contents) of the embedded benchmark missions: the current benchmark (v2).

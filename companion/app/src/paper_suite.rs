@@ -26,7 +26,7 @@ fn strings(v: &[&str]) -> Vec<String> {
 /// The suite names `paper_suite::run` answers to, and the benchmark version each runs.
 pub const SUITES: [(&str, Version); 2] = [("paper", Version::V2), ("v1-paper", Version::V1)];
 
-fn mission(version: Version, name: &str) -> Result<fafp_core::mission::Mission> {
+fn mission(version: Version, name: &str) -> Result<fafp_bench::mission::Mission> {
     let files = match version {
         Version::V1 => &missions::EMBEDDED_V1[..],
         Version::V2 => &missions::EMBEDDED[..],

@@ -5,11 +5,11 @@ use crate::missions;
 use crate::registry;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use fafp_core::geometry::Obstacle;
-use fafp_core::metrics::episode_metrics;
-use fafp_core::mission::Mission;
-use fafp_core::rollout::{run_episode, EpisodeContext, EpisodeResult, RolloutOptions};
-use fafp_core::scene::{generate_episode, Scene};
+use fafp_bench::geometry::Obstacle;
+use fafp_bench::metrics::episode_metrics;
+use fafp_bench::mission::Mission;
+use fafp_bench::rollout::{run_episode, EpisodeContext, EpisodeResult, RolloutOptions};
+use fafp_bench::scene::{generate_episode, Scene};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 

@@ -1,103 +1,64 @@
-//! Every planner and predictor the binary can run, by name (one place to register a new one).
-use anyhow::{anyhow, Result};
-use fafp_core::flow::clearance::Geometry;
-use fafp_core::flow::rsepss::RsepssConfig;
-use fafp_core::flow::sampler::{CbfConfig, Safety, SamplerConfig, NOISE_SCALE};
-use fafp_core::planners;
-use fafp_core::predictor::ConstantVelocityPredictor;
-use fafp_core::rollout::{Planner, Predictor};
+//! Every planner and predictor the binary can run: methods by preset name or method file
+//! (`fafp_plan::method`), predictors by name (one place to register a new one).
+use anyhow::{anyhow, Context, Result};
+use fafp_plan::flow::rsepss::RsepssConfig;
+use fafp_plan::method::{Method, PlannerKind};
+use fafp_plan::planners;
+use fafp_plan::safety::clearance::Geometry;
+use fafp_plan::predictor::ConstantVelocityPredictor;
+use fafp_types::planner::Planner;
+use fafp_types::predictor::Predictor;
 
-/// Flow methods that differ from `flow-adapter` only in their safety mechanism (the paper's controlled
-/// comparison: same network, predictor, noise, candidate budget and obstacle samples). They measure
-/// clearance to the covering cylinders fitted to the obstacle samples (`Geometry::default()`);
-/// `*-points` to the raw samples and `*-capsules` to capsule tiles (the obstacle-geometry
-/// ablations, docs/BENCHMARKS.md).
-/// `ours` and `flow-posthoc` run `RsepssConfig::fafp()` (segment scoring, neighbour spreading, paired
-/// segment moves, prefix guard); `*-paper` runs the paper's point-only RSEPSS, `*-segments` /
-/// `*-spread` one extension each, `*-segspread` both (an earlier `ours`), `*-unguarded` all but the guard,
-/// `*-hold` a guard that holds instead of turning (the `ours` before the turning guard).
-const SAFE_FLOW: [&str; 24] = [
-    "ours", "flow-posthoc", "safeflow", "safeflowmatcher",
-    "ours-points", "flow-posthoc-points", "safeflow-points", "safeflowmatcher-points",
-    "ours-capsules", "flow-posthoc-capsules", "safeflow-capsules", "safeflowmatcher-capsules",
-    "ours-paper", "flow-posthoc-paper", "ours-segments", "flow-posthoc-segments", "ours-spread", "flow-posthoc-spread",
-    "ours-segspread", "flow-posthoc-segspread", "ours-unguarded", "flow-posthoc-unguarded",
-    "ours-hold", "flow-posthoc-hold",
-];
-
-fn safety_of(name: &str) -> Option<(Safety, Geometry)> {
-    let (name, rsepss) = if let Some(b) = name.strip_suffix("-paper") {
-        (b, RsepssConfig::default())
-    } else if let Some(b) = name.strip_suffix("-segments") {
-        (b, RsepssConfig::segment_aware())
-    } else if let Some(b) = name.strip_suffix("-spread") {
-        (b, RsepssConfig::spreading())
-    } else if let Some(b) = name.strip_suffix("-segspread") {
-        (b, RsepssConfig::segments_spread())
-    } else if let Some(b) = name.strip_suffix("-unguarded") {
-        (b, RsepssConfig::unguarded())
-    } else if let Some(b) = name.strip_suffix("-hold") {
-        (b, RsepssConfig::holding())
-    } else {
-        (name, RsepssConfig::fafp())
-    };
-    let (base, geometry) = if let Some(b) = name.strip_suffix("-points") {
-        (b, Geometry::Points)
-    } else if let Some(b) = name.strip_suffix("-capsules") {
-        (b, Geometry::Capsules)
-    } else {
-        (name, Geometry::default())
-    };
-    let safety = match base {
-        "ours" => Some(Safety::Embedded(rsepss)),
-        "flow-posthoc" => Some(Safety::PostHoc(rsepss)),
-        "safeflow" => Some(Safety::SafeFlow(CbfConfig::default())),
-        "safeflowmatcher" => Some(Safety::SafeFlowMatcher(CbfConfig::default())),
-        _ => None,
-    }?;
-    Some((safety, geometry))
+/// A method by preset name ([`Method::preset`]: `ours`, `future-mpc`, the ablations …) or by method
+/// file (a path ending in `.toml`, [`Method::from_toml`]).
+pub fn method(name: &str) -> Result<Method> {
+    if name.ends_with(".toml") {
+        let text = std::fs::read_to_string(name).with_context(|| format!("reading method file {name}"))?;
+        return Method::from_toml(&text).map_err(|e| anyhow!("method file {name}: {e}"));
+    }
+    Method::preset(name).ok_or_else(|| anyhow!("unknown method `{name}` (presets: {}; or a method file, *.toml)", planner_names().join(", ")))
 }
 
-/// The geometry and clearance a method's safety mechanism enforces (for `bench --contacts`):
-/// RSEPSS d_safe / CBF d_safe for the flow methods, the fitted cylinders + 0.9 m for Future-MPC;
-/// methods without a safety mechanism are diagnosed against the default geometry and the RSEPSS d_safe.
+/// The geometry and clearance a method's safety layer enforces (for `bench --contacts`).
 pub fn safety_model(name: &str) -> (Geometry, f32) {
-    match safety_of(name) {
-        Some((Safety::Embedded(r) | Safety::PostHoc(r), g)) => (g, r.d_safe),
-        Some((Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c), g)) => (g, c.d_safe),
-        _ if name == "future-mpc" => (Geometry::Cylinders, planners::future_mpc::FutureMpc::default().d_safe),
-        _ => (Geometry::default(), RsepssConfig::default().d_safe),
-    }
+    method(name).map(|m| m.safety_model()).unwrap_or((Geometry::default(), RsepssConfig::default().d_safe))
 }
 
-pub fn planner_names() -> Vec<&'static str> {
-    let mut v = planners::NAMES.to_vec();
-    v.extend(fafp_flow_net::PLANNER_NAMES);
-    v.extend(SAFE_FLOW);
-    v
+/// Every preset name.
+pub fn planner_names() -> Vec<String> {
+    Method::preset_names()
 }
 
-/// A planner by name at the fixed sampler temperature [`NOISE_SCALE`].
+/// A planner by preset name or method file, as the method says.
 pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
-    make_planner_with(name, NOISE_SCALE)
+    make_planner_with(name, None)
 }
 
-/// A planner by name, flow planners sampling at initial-noise temperature `noise_scale` (default
-/// [`NOISE_SCALE`]; other values for `bench --noise-scale` and the DAgger driver; non-flow planners
-/// ignore it).
-pub fn make_planner_with(name: &str, noise_scale: f32) -> Result<Box<dyn Planner>> {
-    if fafp_flow_net::PLANNER_NAMES.contains(&name) {
-        // Learned flow planners: weights from $FAFP_WEIGHTS or weights/ (loaded once per process).
-        let p = fafp_flow_net::FlowPlanner::load(name, &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("method `{name}`: {e}"))?;
-        return Ok(Box::new(p.with_noise_scale(noise_scale)));
+/// [`make_planner`], a flow method sampling at initial-noise temperature `noise_scale` instead of
+/// its own (`bench --noise-scale`, the DAgger driver; other planners ignore it).
+pub fn make_planner_with(name: &str, noise_scale: Option<f32>) -> Result<Box<dyn Planner>> {
+    let mut m = method(name)?;
+    if let Some(s) = noise_scale {
+        m = m.with_noise_scale(s);
     }
-    if let Some((safety, geometry)) = safety_of(name) {
-        let p = fafp_flow_net::FlowPlanner::load("flow-adapter", &fafp_flow_net::weights_dir())
-            .map_err(|e| anyhow!("method `{name}`: {e}"))?
-            .with_config(SamplerConfig { steps: 12, safety, geometry, noise_scale });
-        return Ok(Box::new(p));
-    }
-    planners::make(name).ok_or_else(|| anyhow!("unknown method `{name}` (available: {})", planner_names().join(", ")))
+    build(&m).with_context(|| format!("method `{name}`"))
+}
+
+/// The planner a method describes (flow networks' weights from $FAFP_WEIGHTS or weights/, loaded
+/// once per process).
+pub fn build(m: &Method) -> Result<Box<dyn Planner>> {
+    m.validate().map_err(|e| anyhow!(e))?;
+    let name = match m.planner {
+        PlannerKind::Flow => {
+            let (Some(network), Some(sampler)) = (m.network, m.sampler()) else { unreachable!("validated flow method") };
+            let p = fafp_flow_net::FlowPlanner::load(network.weights_name(), &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("{e}"))?;
+            return Ok(Box::new(p.with_config(sampler)));
+        }
+        PlannerKind::FutureMpc => "future-mpc",
+        PlannerKind::DirectChase => "direct-chase",
+        PlannerKind::FollowPrior => "follow-prior",
+    };
+    planners::make(name).ok_or_else(|| anyhow!("planner `{name}` is not built in"))
 }
 
 /// The predictor every method shares by default (the paper: one target predictor for all methods):

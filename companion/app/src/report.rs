@@ -1,7 +1,7 @@
 //! Benchmark aggregation and output: summary.json (split → method → group → metric, `macro`, `ci`),
 //! tables.md (the paper's tables), episodes.csv (one row per episode × method), meta.json.
 use anyhow::Result;
-use fafp_core::metrics::{mean, stratified_bootstrap, EpisodeMetrics, Interval, CI_KEYS, KEYS};
+use fafp_bench::metrics::{mean, stratified_bootstrap, EpisodeMetrics, Interval, CI_KEYS, KEYS};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

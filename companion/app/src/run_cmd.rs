@@ -2,7 +2,8 @@
 use crate::registry;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use fafp_core::mission::Mission;
+use fafp_bench::mission::Mission;
+use fafp_types::protocol::ReplanSetup;
 use fafp_runtime::config::{CompanionConfig, Overrides};
 use fafp_runtime::Companion;
 use std::path::PathBuf;
@@ -95,17 +96,18 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<CompanionConfig> {
     }
 }
 
-/// The mission from `path`, or for a real vehicle the config's [flight] limits and altitude with
-/// the paper's rollout.
-pub fn load_mission(path: Option<&PathBuf>, cfg: &CompanionConfig) -> Result<Mission> {
+/// What each replan needs of the vehicle: from the mission at `path` (a benchmark scene's, as the
+/// harness flies), or on a real vehicle from the config's [flight] limits and altitude, with the
+/// paper's rollout.
+pub fn load_setup(path: Option<&PathBuf>, cfg: &CompanionConfig) -> Result<ReplanSetup> {
     match path {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))
+            Ok(Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))?.replan_setup())
         }
         None => {
             let f = &cfg.flight;
-            Mission::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")
+            ReplanSetup::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")
         }
     }
 }
@@ -163,13 +165,13 @@ pub fn run(mut a: RunArgs) -> Result<()> {
             arm: a.arm.then_some(true),
         })
         .context("command-line overrides")?;
-    let mission = load_mission(a.mission.as_ref(), &cfg)?;
+    let setup = load_setup(a.mission.as_ref(), &cfg)?;
     let planner = registry::make_planner(&cfg.planner)?;
     let predictor = registry::make_predictor_named(&cfg.predictor)?;
     eprintln!("companion run: planner {}, predictor {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",
         cfg.planner, cfg.predictor, cfg.mavlink.url, cfg.zenoh.mode, cfg.zenoh.listen, cfg.zenoh.connect, cfg.zenoh.prefix, cfg.home_enu,
         if cfg.log.path.is_empty() { "off" } else { &cfg.log.path });
-    let comp = Companion::start(cfg, mission, planner, predictor).context("starting the runtime")?;
+    let comp = Companion::start(cfg, setup, planner, predictor).context("starting the runtime")?;
     let stop = comp.stop_flag();
     let again = Arc::new(AtomicBool::new(false));
     ctrlc::set_handler(move || {

@@ -25,7 +25,7 @@ pub fn run(a: SceneArgs) -> Result<()> {
     if let Some(s) = a.seed {
         m.episode_seed = s;
     }
-    let scene = fafp_core::scene::generate_episode(&m, a.episode)?;
+    let scene = fafp_bench::scene::generate_episode(&m, a.episode)?;
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }

@@ -7,12 +7,12 @@
 //! points, the UAV state, as a planner sees them — is a sample with the target's true future.
 use crate::missions;
 use anyhow::{Context, Result};
-use fafp_core::expert::dataset::{mission_quota, scene_id, split_scenes, training_mission, Split, SPLIT_SEED, TRAIN_EPISODE_SEED};
-use fafp_core::expert::episode::target_observations;
-use fafp_core::mission::Mission;
-use fafp_core::predictor::ConstantVelocityPredictor;
-use fafp_core::rollout::EpisodeContext;
-use fafp_core::scene::generate_candidate;
+use fafp_expert::dataset::{mission_quota, scene_id, split_scenes, training_mission, Split, SPLIT_SEED, TRAIN_EPISODE_SEED};
+use fafp_expert::episode::target_observations;
+use fafp_bench::mission::Mission;
+use fafp_plan::predictor::ConstantVelocityPredictor;
+use fafp_bench::rollout::EpisodeContext;
+use fafp_bench::scene::generate_candidate;
 use fafp_predictor_net::data::Sample;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -35,7 +35,7 @@ impl Tracks {
 /// What a tracks file must have been made with to be reused: the pool, the driver, the training
 /// seed and the text of every ID mission (a changed generator needs `--fresh-tracks`).
 fn cache_key(scenes: usize, driver: &str) -> Result<serde_json::Value> {
-    let missions: Vec<String> = missions::EMBEDDED.iter().map(|(f, t)| format!("{f}:{:016x}", fafp_core::rng::hash_str(t))).collect();
+    let missions: Vec<String> = missions::EMBEDDED.iter().map(|(f, t)| format!("{f}:{:016x}", fafp_types::rng::hash_str(t))).collect();
     Ok(serde_json::json!({ "scenes": scenes, "driver": driver, "train_episode_seed": TRAIN_EPISODE_SEED, "missions": missions, "version": env!("CARGO_PKG_VERSION") }))
 }
 
@@ -72,7 +72,7 @@ pub fn generate(scenes: usize, driver: &str, probe_only: bool) -> Result<Tracks>
     let bar = ProgressBar::new(scenes as u64);
     bar.set_style(ProgressStyle::with_template("target tracks {bar:30} {pos}/{len} scenes {elapsed} (eta {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
     let cv = ConstantVelocityPredictor::default();
-    let fly = |m: &Mission, id: &str, scene: &fafp_core::scene::Scene| -> Result<Vec<Sample>> {
+    let fly = |m: &Mission, id: &str, scene: &fafp_bench::scene::Scene| -> Result<Vec<Sample>> {
         let ctx = EpisodeContext::new(scene);
         let mut d = crate::registry::make_planner(driver)?;
         let obs = target_observations(&ctx, m, d.as_mut(), &cv);
@@ -100,7 +100,7 @@ pub fn generate(scenes: usize, driver: &str, probe_only: bool) -> Result<Tracks>
 /// The first `mission_quota` effective candidates of every mission, `f` applied to each effective
 /// scene (in parallel); a candidate the generator rejects is skipped, as the benchmark and the
 /// expert data skip it. → scene id ↦ (mission index, candidate, f's value).
-fn pool<T: Send>(ms: &[Mission], scenes: usize, f: impl Fn(&Mission, &str, &fafp_core::scene::Scene) -> Result<T> + Sync) -> Result<BTreeMap<String, (usize, usize, T)>> {
+fn pool<T: Send>(ms: &[Mission], scenes: usize, f: impl Fn(&Mission, &str, &fafp_bench::scene::Scene) -> Result<T> + Sync) -> Result<BTreeMap<String, (usize, usize, T)>> {
     let mut out = BTreeMap::new();
     let mut next: Vec<usize> = vec![0; ms.len()];
     let mut have: Vec<usize> = vec![0; ms.len()];

@@ -7,7 +7,7 @@
 //! docs/results/predictor_probe.md and the "Target predictor" section of docs/TRAINING.md.
 use anyhow::{Context, Result};
 use clap::Args;
-use fafp_core::predictor::ConstantVelocityPredictor;
+use fafp_plan::predictor::ConstantVelocityPredictor;
 use crate::target_tracks;
 use fafp_predictor_net::data::prepare_all;
 use fafp_predictor_net::probe::{bins, evaluate, markdown, ProbeRow, PER_BIN};
@@ -90,7 +90,7 @@ pub fn run(a: TrainPredictorArgs) -> Result<()> {
         }
         let opts = TrainOptions { epochs: a.steps.div_ceil(a.eval_every), epoch_steps: a.eval_every, batch: a.batch, lr: a.lr, warmup: 100, ce_weight: a.ce_weight, init: a.init.clone(), max_seconds: a.minutes * 60.0, max_steps: Some(a.steps), provenance: serde_json::json!({
             "command": std::env::args().collect::<Vec<_>>().join(" "),
-            "data": format!("target tracks of {} v2 ID training scenes (episode seed {}), driver {} with constant-velocity futures; split {} / {} / {} scenes", tracks.samples.len(), fafp_core::expert::dataset::TRAIN_EPISODE_SEED, a.driver, tracks.split.train.len(), tracks.split.val.len(), tracks.split.test.len()),
+            "data": format!("target tracks of {} v2 ID training scenes (episode seed {}), driver {} with constant-velocity futures; split {} / {} / {} scenes", tracks.samples.len(), fafp_expert::dataset::TRAIN_EPISODE_SEED, a.driver, tracks.split.train.len(), tracks.split.val.len(), tracks.split.test.len()),
             "train_records": tr.len(), "val_records": va.len(),
         }), ..Default::default() };
         let pb = ProgressBar::new(0);
@@ -158,10 +158,11 @@ fn probe(a: &TrainPredictorArgs, test: &[fafp_predictor_net::data::Sample], cfg:
 }
 
 fn bench_us(p: &LearnedPredictor, recs: &[&fafp_predictor_net::data::Sample]) -> f64 {
-    use fafp_core::rollout::{Predictor, PredictorInput, UavState};
+    use fafp_types::predictor::{Predictor, PredictorInput};
+    use fafp_types::vehicle::UavState;
     let mut t: Vec<f64> = vec![];
     for s in recs.iter().cycle().take(200) {
-        let input = PredictorInput { target_history: &s.history, obstacles: &s.obstacles, uav: UavState { position: fafp_core::Vec3::zeros(), velocity: s.uav_vel, acceleration: s.uav_acc }, dt: s.dt, horizon: s.future.len(), k: 4 };
+        let input = PredictorInput { target_history: &s.history, obstacles: &s.obstacles, uav: UavState { position: fafp_types::Vec3::zeros(), velocity: s.uav_vel, acceleration: s.uav_acc }, dt: s.dt, horizon: s.future.len(), k: 4 };
         let t0 = Instant::now();
         let _ = p.predict(&input);
         t.push(t0.elapsed().as_secs_f64() * 1e6);
@@ -202,7 +203,7 @@ Complexity score = mean absolute heading-change rate of the ground-truth 12.8 s 
 heading differences of consecutive horizontal displacements > 2 cm, summed, divided by H·Δt). Simple = score ≤ median of \
 the test records, Complex = above; {ns} / {nc} records drawn from the two bins with seed 0 (cap {PER_BIN} per bin). \
 \"top-1\" is the most confident hypothesis (what the planners use first); \"min over K\" the oracle best of the 4. The \
-constant-velocity rows are `fafp_core::predictor::ConstantVelocityPredictor` (CV + three decaying-turn CTRV hypotheses \
+constant-velocity rows are `fafp_plan::predictor::ConstantVelocityPredictor` (CV + three decaying-turn CTRV hypotheses \
 with back-test logits) on the same records. Learned `predict` median latency: {us:.0} µs (one thread, release, incl. \
 feature extraction).\n\n{table}\n\
 Checkpoint training summary (from the weights' JSON): `{training}`\n",

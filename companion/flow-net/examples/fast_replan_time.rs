@@ -3,7 +3,7 @@
 //! are random (the cost does not depend on them). One core:
 //! `RAYON_NUM_THREADS=1 taskset -c 0 cargo run --release -p fafp-flow-net --example fast_replan_time -- 80`
 use candle_core::{Device, Tensor};
-use fafp_core::rng::Rng;
+use fafp_types::rng::Rng;
 use fafp_flow_net::batch::cond_batch;
 use fafp_flow_net::checkpoint::Model;
 use fafp_flow_net::config::{Config, NormStats};

@@ -1,11 +1,13 @@
 //! Median replan time of each `flow-*` planner on real expert states (one core when run with
 //! `RAYON_NUM_THREADS=1 taskset -c 0`). Also prints the mean waypoint error to the expert.
 //! `cargo run --release -p fafp-flow-net --example replan_time -- out/expert 60`
-use fafp_core::ego::EgoFrame;
-use fafp_core::expert::episode::ExpertRecord;
-use fafp_core::predictor::ConstantVelocityPredictor;
-use fafp_core::rollout::{Limits, Planner, PlannerInput, Predictor, PredictorInput, UavState};
-use fafp_core::Vec3;
+use fafp_types::ego::EgoFrame;
+use fafp_expert::episode::ExpertRecord;
+use fafp_plan::predictor::ConstantVelocityPredictor;
+use fafp_types::planner::{Planner, PlannerInput};
+use fafp_types::vehicle::{Limits, UavState};
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::Vec3;
 use fafp_flow_net::planner::{weights_dir, FlowPlanner, PLANNER_NAMES};
 use std::io::BufRead;
 

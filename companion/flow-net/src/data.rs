@@ -4,9 +4,10 @@
 use crate::config::Config;
 use crate::error::{io_err, FlowNetError, Result};
 use crate::features::{build, CondFeatures, RawCondition};
-use fafp_core::expert::episode::ExpertRecord;
-use fafp_core::rollout::{Predictor, PredictorInput, UavState};
-use fafp_core::Vec3;
+use fafp_expert::episode::ExpertRecord;
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
 use serde::Deserialize;
 use std::io::BufRead;
 use std::path::Path;
@@ -113,7 +114,7 @@ pub fn load_scene(cfg: &Config, path: &Path, predictor: &dyn Predictor) -> Resul
 /// expert) are adjacent and share the observation, so the (learned, costly) prediction runs once.
 struct RepeatMemo<'a> {
     inner: &'a dyn Predictor,
-    last: std::sync::Mutex<Option<(Vec<u32>, fafp_core::rollout::TargetFutures)>>,
+    last: std::sync::Mutex<Option<(Vec<u32>, fafp_types::predictor::TargetFutures)>>,
 }
 
 impl Predictor for RepeatMemo<'_> {
@@ -121,12 +122,12 @@ impl Predictor for RepeatMemo<'_> {
         self.inner.name()
     }
 
-    fn predict(&self, i: &PredictorInput) -> fafp_core::error::Result<fafp_core::rollout::TargetFutures> {
+    fn predict(&self, i: &PredictorInput) -> fafp_types::error::Result<fafp_types::predictor::TargetFutures> {
         let key: Vec<u32> = i.target_history.iter().chain(i.obstacles).chain([&i.uav.position, &i.uav.velocity, &i.uav.acceleration])
             .flat_map(|p| p.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
             .chain([i.dt.to_bits(), i.horizon as u32, i.k as u32])
             .collect();
-        let mut last = self.last.lock().map_err(|_| fafp_core::error::CoreError::InvalidInput("predictor memo poisoned".into()))?;
+        let mut last = self.last.lock().map_err(|_| fafp_types::error::CoreError::InvalidInput("predictor memo poisoned".into()))?;
         if let Some((k, f)) = last.as_ref() {
             if *k == key {
                 return Ok(f.clone());

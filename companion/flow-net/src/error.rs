@@ -36,9 +36,9 @@ pub enum FlowNetError {
 
 pub type Result<T> = std::result::Result<T, FlowNetError>;
 
-impl From<FlowNetError> for fafp_core::CoreError {
+impl From<FlowNetError> for fafp_types::CoreError {
     fn from(e: FlowNetError) -> Self {
-        fafp_core::CoreError::InvalidInput(format!("flow network: {e}"))
+        fafp_types::CoreError::InvalidInput(format!("flow network: {e}"))
     }
 }
 

@@ -2,10 +2,10 @@
 //! records) and inference (`PlannerInput`), so the two cannot drift.
 use crate::config::{Config, Prior};
 use crate::error::{FlowNetError, Result};
-use fafp_core::follow_prior::{follow_prior, lagged_target_path};
-use fafp_core::planners::FOLLOW_DISTANCE;
-use fafp_core::rollout::Limits;
-use fafp_core::Vec3;
+use fafp_plan::follow_prior::{follow_prior, lagged_target_path};
+use fafp_plan::planners::FOLLOW_DISTANCE;
+use fafp_types::vehicle::Limits;
+use fafp_types::Vec3;
 
 /// Per-sample condition features (flat, row-major).
 #[derive(Clone, Debug, PartialEq)]
@@ -20,7 +20,7 @@ pub struct CondFeatures {
     pub fut: Vec<f32>,
     /// traj_tokens × (3·wpt + 1): most confident future chunk / pos_scale and relative timestamp.
     pub aux: Vec<f32>,
-    /// H × 3 (m, ego): the obstacle-blind follow prior (`fafp_core::follow_prior`) of the most
+    /// H × 3 (m, ego): the obstacle-blind follow prior (`fafp_plan::follow_prior`) of the most
     /// confident future — the centre of the trajectory normalisation; zeros when `cfg.prior` is
     /// `none`. The network also sees it (/ pos_scale) as a per-trajectory-token bias.
     pub reference: Vec<f32>,

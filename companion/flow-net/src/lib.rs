@@ -9,7 +9,7 @@
 //! | [`checkpoint`] | safetensors + JSON sidecar; strict name/shape checks on load |
 //! | [`data`], [`batch`] | expert JSONL → samples → tensors |
 //! | [`optim`], [`train`] | AdamW + clipping, the resumable training loop |
-//! | [`planner`] | `Denoiser` / `Planner` implementations over `fafp_core::flow::sampler` |
+//! | [`planner`] | `Denoiser` / `Planner` implementations over `fafp_plan::flow::sampler` |
 pub mod batch;
 pub mod checkpoint;
 pub mod config;

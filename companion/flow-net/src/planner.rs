@@ -9,10 +9,10 @@ use crate::error::{FlowNetError, Result};
 use crate::features::{build, RawCondition};
 use crate::model::Cond;
 use candle_core::{Device, Tensor};
-use fafp_core::flow::sampler::{sample, SamplerConfig};
-use fafp_core::flow::Denoiser;
-use fafp_core::rollout::{Planner, PlannerInput};
-use fafp_core::Vec3;
+use fafp_plan::flow::sampler::{sample, SamplerConfig};
+use fafp_plan::flow::Denoiser;
+use fafp_types::planner::{Planner, PlannerInput};
+use fafp_types::Vec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -112,7 +112,7 @@ impl FlowDenoiser {
     }
 
     /// Load `flow-base` | `flow-adapter` | `flow-vpred` weights from `dir` (see [`weights_dir`]),
-    /// e.g. to box it into `fafp_core::flow::sampler::FlowPlanner` with a safety mechanism.
+    /// e.g. to box it into `fafp_plan::flow::sampler::FlowPlanner` with a safety mechanism.
     pub fn load(name: &str, dir: &Path) -> Result<Self> {
         let variant = variant_of(name)
             .ok_or_else(|| FlowNetError::Config(format!("unknown flow planner `{name}`")))?;
@@ -221,10 +221,10 @@ impl Denoiser for FlowDenoiser {
     fn name(&self) -> &str {
         &self.name
     }
-    fn condition(&mut self, input: &PlannerInput) -> fafp_core::Result<()> {
+    fn condition(&mut self, input: &PlannerInput) -> fafp_types::Result<()> {
         Ok(self.condition_impl(input)?)
     }
-    fn predict_clean(&mut self, x: &[Vec3], lambda: f32) -> fafp_core::Result<Vec<Vec3>> {
+    fn predict_clean(&mut self, x: &[Vec3], lambda: f32) -> fafp_types::Result<Vec<Vec3>> {
         Ok(self.predict_impl(x, lambda)?)
     }
     fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
@@ -258,7 +258,7 @@ impl Denoiser for FlowDenoiser {
     }
 }
 
-/// `flow-base` | `flow-adapter` | `flow-vpred`: network + `fafp_core::flow::sampler` (12 steps,
+/// `flow-base` | `flow-adapter` | `flow-vpred`: network + `fafp_plan::flow::sampler` (12 steps,
 /// fixed noise seed from the input, no safety mechanism by default).
 pub struct FlowPlanner {
     den: FlowDenoiser,
@@ -319,7 +319,7 @@ impl Planner for FlowPlanner {
     fn name(&self) -> &str {
         &self.den.name
     }
-    fn plan(&mut self, input: &PlannerInput) -> fafp_core::Result<Vec<Vec3>> {
+    fn plan(&mut self, input: &PlannerInput) -> fafp_types::Result<Vec<Vec3>> {
         self.den.condition(input)?;
         sample(&mut self.den, input, &self.config)
     }

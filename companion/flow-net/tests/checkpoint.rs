@@ -2,8 +2,8 @@
 //! the file / tensor / shape; fused inference matches the training path.
 mod common;
 use candle_core::{DType, Device, Tensor};
-use fafp_core::flow::Denoiser;
-use fafp_core::rollout::Planner;
+use fafp_plan::flow::Denoiser;
+use fafp_types::planner::Planner;
 use fafp_flow_net::checkpoint::{sidecar_path, Model};
 use fafp_flow_net::config::{Config, NormStats, Variant};
 use fafp_flow_net::FlowPlanner;
@@ -175,13 +175,13 @@ fn denoiser_rejects_bad_input() {
     let s = common::scenario(1, 64);
     let d = p.denoiser();
     assert!(d
-        .predict_clean(&[fafp_core::Vec3::zeros(); 64], 0.0)
+        .predict_clean(&[fafp_types::Vec3::zeros(); 64], 0.0)
         .is_err());
     d.condition(&common::input(&s, 1)).unwrap();
     assert!(d
-        .predict_clean(&[fafp_core::Vec3::zeros(); 10], 0.0)
+        .predict_clean(&[fafp_types::Vec3::zeros(); 10], 0.0)
         .is_err());
-    let mut bad = [fafp_core::Vec3::zeros(); 64];
+    let mut bad = [fafp_types::Vec3::zeros(); 64];
     bad[3].x = f32::NAN;
     assert!(d.predict_clean(&bad, 0.0).is_err());
 }

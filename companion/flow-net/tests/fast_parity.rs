@@ -2,7 +2,7 @@
 //! variant, on random-init tiny nets and on the shipped weights; bad input is an error.
 mod common;
 use candle_core::{Device, Tensor};
-use fafp_core::rng::Rng;
+use fafp_types::rng::Rng;
 use fafp_flow_net::batch::cond_batch;
 use fafp_flow_net::checkpoint::Model;
 use fafp_flow_net::config::{Config, NormStats, Variant};

@@ -1,6 +1,6 @@
 //! The weights shipped in `weights/` load and give finite, deterministic plans (no retraining in CI).
 mod common;
-use fafp_core::rollout::Planner;
+use fafp_types::planner::Planner;
 use fafp_flow_net::planner::{weights_dir, FlowPlanner, PLANNER_NAMES};
 
 #[test]

@@ -1,7 +1,7 @@
 //! CI training smoke test: a few AdamW steps on a few synthetic records lower the loss, and the
 //! fused inference path matches the training path.
 mod common;
-use fafp_core::rng::Rng;
+use fafp_types::rng::Rng;
 use fafp_flow_net::checkpoint::Model;
 use fafp_flow_net::config::{Config, NormStats, Variant};
 use fafp_flow_net::optim::AdamW;

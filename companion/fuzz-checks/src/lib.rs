@@ -7,7 +7,7 @@
 //! calling these, and `tests/corpus_replay.rs` replays the committed seeds and crash artifacts plus a
 //! deterministic seeded mutation smoke run in the ordinary `cargo test --release --workspace`
 //! (docs/RELIABILITY.md, "CI: corpus replay + seeded mutation smoke").
-use fafp_core::mission::Mission;
+use fafp_bench::mission::Mission;
 use fafp_runtime::codec::cloud::decode_cloud;
 use fafp_runtime::codec::track::decode_track;
 use fafp_runtime::config::{parse_signing_key, CompanionConfig};
@@ -119,7 +119,7 @@ pub fn mavlink_message(data: &[u8]) {
     let _ = msg.ser(MavlinkVersion::V2, &mut buf);
 }
 
-/// Mission TOML (`fafp_core::mission::Mission::from_toml`, what `companion run --mission` and
+/// Mission TOML (`fafp_bench::mission::Mission::from_toml`, what `companion run --mission` and
 /// `companion scene` read). Invariants: an accepted mission validates again and survives a TOML round
 /// trip unchanged.
 pub fn mission_toml(data: &[u8]) {

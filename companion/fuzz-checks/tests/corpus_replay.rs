@@ -39,7 +39,7 @@ fn accepted(target: &str, d: &[u8]) -> bool {
                 mavlink::dialects::common::MavMessage::parse(v, id, &d[6..]).is_ok()
             }
         }
-        "mission_toml" => std::str::from_utf8(d).is_ok_and(|t| fafp_core::mission::Mission::from_toml(t).is_ok()),
+        "mission_toml" => std::str::from_utf8(d).is_ok_and(|t| fafp_bench::mission::Mission::from_toml(t).is_ok()),
         "runtime_config" => {
             fafp_runtime::config::parse_signing_key(d).is_ok()
                 || std::str::from_utf8(d).is_ok_and(|t| fafp_runtime::config::CompanionConfig::from_toml(t).is_ok())

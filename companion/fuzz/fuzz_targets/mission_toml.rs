@@ -1,4 +1,4 @@
-//! Mission TOML (`fafp_core::mission::Mission::from_toml`, what `companion run --mission` and
+//! Mission TOML (`fafp_bench::mission::Mission::from_toml`, what `companion run --mission` and
 //! `companion scene` read). Invariants: an accepted mission validates again and survives a TOML round
 //! trip unchanged.
 //! The decode + invariant checks live in `fafp_fuzz_checks::mission_toml` (companion/fuzz-checks), shared with

@@ -1,7 +1,8 @@
 //! Median time of one learned prediction on one thread (features + network), on synthetic inputs
 //! with a full obstacle cloud: `cargo run --release -p fafp-predictor-net --example predict_time`.
-use fafp_core::rollout::{Predictor, PredictorInput, UavState};
-use fafp_core::Vec3;
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
 use fafp_predictor_net::features::extract;
 use std::time::Instant;
 

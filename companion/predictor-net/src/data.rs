@@ -2,8 +2,8 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::features::{extract, Canon, RawFeatures};
-use fafp_core::expert::episode::TargetObservation;
-use fafp_core::Vec3;
+use fafp_expert::episode::TargetObservation;
+use fafp_types::Vec3;
 
 /// One predictor observation with its ground-truth future, in the ego frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -19,7 +19,7 @@ pub struct Sample {
 }
 
 impl Sample {
-    /// A target observation of a driven rollout (`fafp_core::expert::episode::target_observations`).
+    /// A target observation of a driven rollout (`fafp_expert::episode::target_observations`).
     pub fn from_observation(scene_id: &str, o: &TargetObservation, dt: f32) -> Sample {
         Sample {
             scene_id: scene_id.into(),

@@ -6,7 +6,7 @@
 //! are rotated back into the UAV ego frame. The map is a rigid motion, so distances (ADE/FDE) are the
 //! same in both frames.
 use crate::error::{NetError, Result};
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 
 /// Per history token: canonical position (3), velocity (3), acceleration (3), relative time (1).
 pub const TOKEN_FEATS: usize = 10;
@@ -23,7 +23,7 @@ pub const CTX_FEATS: usize = 12 + SECTORS;
 pub const POINT_FEATS: usize = 4;
 
 /// Least-squares velocity over the last `n` samples — the same fit the constant-velocity baseline uses.
-pub use fafp_core::predictor::velocity_fit;
+pub use fafp_plan::predictor::velocity_fit;
 
 /// The rigid map ego ↔ target-canonical frame plus the constant-velocity state.
 #[derive(Clone, Copy, Debug)]

@@ -1,4 +1,4 @@
-//! The learned predictor behind `fafp_core::rollout::Predictor`.
+//! The learned predictor behind `fafp_types::predictor::Predictor`.
 use crate::batch::{build, Item};
 use crate::checkpoint::{load_checked, Meta};
 use crate::error::{NetError, Result};
@@ -6,9 +6,9 @@ use crate::fast::FastNet;
 use crate::features::{extract, Canon, RawFeatures};
 use crate::model::PredictorNet;
 use candle_core::Device;
-use fafp_core::error::CoreError;
-use fafp_core::rollout::{Predictor, PredictorInput, TargetFutures};
-use fafp_core::Vec3;
+use fafp_types::error::CoreError;
+use fafp_types::predictor::{Predictor, PredictorInput, TargetFutures};
+use fafp_types::Vec3;
 use std::path::{Path, PathBuf};
 
 pub const NAME: &str = "learned";
@@ -98,7 +98,7 @@ impl Predictor for LearnedPredictor {
         NAME
     }
 
-    fn predict(&self, input: &PredictorInput) -> fafp_core::error::Result<TargetFutures> {
+    fn predict(&self, input: &PredictorInput) -> fafp_types::error::Result<TargetFutures> {
         self.predict_net(input).map_err(|e| CoreError::InvalidInput(format!("learned predictor: {e}")))
     }
 }
@@ -117,7 +117,7 @@ impl Predictor for SharedPredictor {
         NAME
     }
 
-    fn predict(&self, input: &PredictorInput) -> fafp_core::error::Result<TargetFutures> {
+    fn predict(&self, input: &PredictorInput) -> fafp_types::error::Result<TargetFutures> {
         self.0.predict(input)
     }
 }

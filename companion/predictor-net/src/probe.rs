@@ -6,8 +6,9 @@
 //! at the median score into Simple (≤ median) and Complex (> median); up to 160 records are drawn
 //! from each bin with seed 0. Metrics are between predicted and true target futures (not the UAV).
 use crate::data::Sample;
-use fafp_core::rollout::{Predictor, PredictorInput, UavState};
-use fafp_core::Vec3;
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
 
 pub const PER_BIN: usize = 160;
 
@@ -37,7 +38,7 @@ pub fn bins<'a>(samples: &'a [Sample], per_bin: usize, seed: u64) -> (Vec<&'a Sa
     let mut scored: Vec<(f32, &'a Sample)> = samples.iter().map(|s| (complexity(&s.future, s.dt), s)).collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.scene_id.cmp(&b.1.scene_id)).then(a.1.replan.cmp(&b.1.replan)));
     let mid = scored.len().div_ceil(2);
-    let mut rng = fafp_core::rng::Rng::new(seed);
+    let mut rng = fafp_types::rng::Rng::new(seed);
     let mut pick = |v: &[(f32, &'a Sample)]| -> Vec<&'a Sample> {
         let mut idx: Vec<usize> = (0..v.len()).collect();
         for i in (1..idx.len()).rev() {

@@ -1,7 +1,7 @@
 //! Synthetic predictor records (constant-turn-rate targets) for smoke tests; no files needed.
 use crate::data::Sample;
-use fafp_core::rng::Rng;
-use fafp_core::Vec3;
+use fafp_types::rng::Rng;
+use fafp_types::Vec3;
 
 pub fn samples(n: usize, seed: u64, history: usize, horizon: usize, dt: f32) -> Vec<Sample> {
     let mut rng = Rng::new(seed);

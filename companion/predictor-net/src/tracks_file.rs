@@ -3,7 +3,7 @@
 use crate::data::Sample;
 use crate::error::{io_err, NetError, Result};
 use candle_core::{Device, Tensor};
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;

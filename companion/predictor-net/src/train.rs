@@ -93,7 +93,7 @@ pub enum TrainEvent<'a> {
 
 /// Mamba initialisation: A_n = n (S4D-real), Δ bias = softplus⁻¹(Δ₀) with Δ₀ log-uniform in [1e-3, 1e-1].
 pub fn mamba_init(varmap: &VarMap, cfg: &Config, seed: u64) -> Result<()> {
-    let mut rng = fafp_core::rng::Rng::new(seed ^ 0x4d41_4d42);
+    let mut rng = fafp_types::rng::Rng::new(seed ^ 0x4d41_4d42);
     let (di, n) = (cfg.d_inner(), cfg.d_state);
     let names: Vec<String> = varmap.data().lock().map_err(|_| NetError::Input("var map lock poisoned".into()))?.keys().cloned().collect();
     let mut vm = varmap.clone();
@@ -227,7 +227,7 @@ pub fn train(cfg: &Config, train: &[Prepared], val: &[Prepared], opts: &TrainOpt
     let vars = varmap.all_vars();
     let params = param_count(&varmap);
     let mut opt = AdamW::new(vars.clone(), ParamsAdamW { lr: opts.lr, weight_decay: opts.weight_decay, ..Default::default() })?;
-    let mut rng = fafp_core::rng::Rng::new(opts.seed);
+    let mut rng = fafp_types::rng::Rng::new(opts.seed);
     let mut order: Vec<usize> = (0..train.len()).collect();
     let steps_per_epoch = train.len().div_ceil(opts.batch).min(opts.epoch_steps.max(1));
     let total_steps = (steps_per_epoch * opts.epochs).min(opts.max_steps.unwrap_or(usize::MAX)).max(1);

@@ -1,7 +1,8 @@
 //! The shipped weights (weights/predictor.*) load and give finite, deterministic predictions.
-use fafp_core::predictor::ConstantVelocityPredictor;
-use fafp_core::rollout::{Predictor, PredictorInput, UavState};
-use fafp_core::Vec3;
+use fafp_plan::predictor::ConstantVelocityPredictor;
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
 use fafp_predictor_net::{load_default, synthetic};
 
 #[test]

@@ -1,7 +1,8 @@
 //! CI does not retrain: a few steps on synthetic records must lower the loss and write a loadable
 //! checkpoint.
 mod common;
-use fafp_core::rollout::{Predictor, PredictorInput, UavState};
+use fafp_types::predictor::{Predictor, PredictorInput};
+use fafp_types::vehicle::UavState;
 use fafp_predictor_net::data::prepare_all;
 use fafp_predictor_net::train::{train, TrainEvent, TrainOptions};
 use fafp_predictor_net::{synthetic, Config, LearnedPredictor};

@@ -58,7 +58,7 @@
 //! looked at (within its half-FOV and range, out to the stopping distance from the commanded
 //! speed), the first unseen point along it acts as one more plane. Flying where the sensor has
 //! looked (ahead, or back along the way it came) is not limited.
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 
 /// Settings (`[collision_prevention]` in companion.toml).
 #[derive(Clone, Copy, Debug, PartialEq)]

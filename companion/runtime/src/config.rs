@@ -239,7 +239,7 @@ pub struct PlanningCfg {
     pub clearance_margin_m: f32,
     /// Bound the safety repair's steps by the plan check's (1.5 × max speed × Δt): the repair never
     /// makes the executable prefix jump, so the plan is not rejected for it
-    /// (`fafp_core::flow::rsepss::RsepssConfig::max_step`).
+    /// (`fafp_plan::flow::rsepss::RsepssConfig::max_step`).
     #[serde(default)]
     pub repair_max_step: bool,
     /// Replan from where the current plan says the vehicle should be (position, velocity,
@@ -249,7 +249,7 @@ pub struct PlanningCfg {
     pub replan_from_plan_within_m: f32,
     /// Clearance-preserving smoothing of each plan before it is streamed (gradient steps on its
     /// squared accelerations, first segment continuing the measured velocity; no move below the
-    /// RSEPSS d_safe + `clearance_margin_m`): `fafp_core::smoothing`. 0 = stream the plan as sampled.
+    /// RSEPSS d_safe + `clearance_margin_m`): `fafp_plan::smoothing`. 0 = stream the plan as sampled.
     #[serde(default = "d_smooth_iterations")]
     pub smooth_iterations: usize,
     /// Farthest a smoothed waypoint may end from the sampled one (m).
@@ -258,13 +258,13 @@ pub struct PlanningCfg {
     /// Each new plan eases in from the start velocity: its first this-many waypoints (dt 0.2 s each)
     /// become a cubic Hermite curve from the start state to the plan, so the streamed velocity does not
     /// step at the replan; refused where a replaced waypoint would lose clearance below the smoothing's
-    /// floor (`fafp_core::smoothing::ease_in`). 0 = stream the plan's own start.
+    /// floor (`fafp_plan::smoothing::ease_in`). 0 = stream the plan's own start.
     #[serde(default = "d_ease_in_steps")]
     pub ease_in_steps: usize,
     /// When the target is farther than the mission's track tolerance (8 m) and an obstacle hides
     /// it, plan toward the newest sample of its trail (the last 10 s) that is in sight, so the
     /// vehicle follows the target's way round a wall instead of sliding along it
-    /// (`fafp_core::trail_guide`; `companion bench --trail-guide` measures it).
+    /// (`fafp_plan::trail_guide`; `companion bench --trail-guide` measures it).
     #[serde(default = "d_trail_guide")]
     pub trail_guide: bool,
 }
@@ -556,22 +556,22 @@ empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, Plan
 impl PlanningCfg {
     /// What `companion run` sets on its planner, and `companion bench --as-flown` on every method:
     /// the clearance margin and, with `repair_max_step`, the repair's step bound.
-    pub fn configure(&self, planner: &mut dyn fafp_core::rollout::Planner, mission: &fafp_core::mission::Mission) {
+    pub fn configure(&self, planner: &mut dyn fafp_types::planner::Planner, setup: &fafp_types::protocol::ReplanSetup) {
         planner.set_clearance_margin(self.clearance_margin_m);
         if self.repair_max_step {
-            planner.set_max_step(fafp_core::feasibility::max_step(mission.uav.max_speed, mission.rollout.dt));
+            planner.set_max_step(fafp_plan::safety::feasibility::max_step(setup.max_speed, setup.rollout.dt));
         }
     }
 
     /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
     /// RSEPSS d_safe + `clearance_margin_m`.
-    pub fn shaping(&self) -> fafp_core::smoothing::Shaping {
-        fafp_core::smoothing::Shaping {
+    pub fn shaping(&self) -> fafp_plan::smoothing::Shaping {
+        fafp_plan::smoothing::Shaping {
             ease_in_steps: self.ease_in_steps,
-            smooth: fafp_core::smoothing::SmoothConfig {
+            smooth: fafp_plan::smoothing::SmoothConfig {
                 iterations: self.smooth_iterations,
                 max_shift: self.smooth_max_shift_m,
-                min_clearance: fafp_core::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
+                min_clearance: fafp_plan::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
                 ..Default::default()
             },
         }
@@ -639,7 +639,7 @@ impl CompanionConfig {
         if !(z0 <= f.altitude && f.altitude <= z1) {
             return Err(field_err("flight.altitude", "must lie inside flight.altitude_band"));
         }
-        crate::mavlink_link::parse_url(&self.mavlink.url).map_err(|e| field_err("mavlink.url", e.to_string()))?;
+        crate::link_url::parse_url(&self.mavlink.url).map_err(|e| field_err("mavlink.url", e.to_string()))?;
         pos("mavlink.heartbeat_hz", self.mavlink.heartbeat_hz)?;
         pos("mavlink.heartbeat_timeout_s", self.mavlink.heartbeat_timeout_s)?;
         if !matches!(self.zenoh.mode.as_str(), "peer" | "client") {

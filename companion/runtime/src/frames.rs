@@ -1,7 +1,7 @@
 //! Scene ENU ↔ PX4 local NED, with `home` = the PX4 local origin expressed in the scene frame
 //! (docs/INTERFACES.md): `n = y − home.y`, `e = x − home.x`, `d = −(z − home.z)`; yaw_ned = π/2 − yaw_enu.
 //! Vectors (velocity, acceleration) swap x/y and negate z, without the home offset.
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use std::f32::consts::{FRAC_PI_2, PI};
 
 #[derive(Clone, Copy, Debug, PartialEq)]

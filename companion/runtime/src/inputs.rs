@@ -7,7 +7,7 @@ use crate::codec::cloud::{decode_cloud, CloudObs};
 use crate::codec::track::{decode_track, TrackObs};
 use crate::codec::{Reject, RejectLog, StampGate};
 use crate::config::InputsCfg;
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use serde::Serialize;
 use std::collections::VecDeque;
 

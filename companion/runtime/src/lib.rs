@@ -1,6 +1,6 @@
 //! # fafp-runtime — the I/O shell of `companion run`
 //!
-//! Zenoh inputs (target track, lidar) → planning loop (any [`fafp_core::rollout::Planner`]) →
+//! Zenoh inputs (target track, lidar) → planning loop (any [`fafp_types::planner::Planner`]) →
 //! 20 Hz PX4 offboard setpoints over MAVLink, with an MCAP flight log and Zenoh monitoring.
 //! Pure parts (codecs, frames, offboard state machine, setpoint gate, input store, plan sampling)
 //! are unit-tested without sockets; threads and sockets live in [`runtime`], [`streamer`],
@@ -27,6 +27,7 @@ pub mod error;
 pub mod fake_autopilot;
 pub mod frames;
 pub mod inputs;
+pub mod link_url;
 pub mod log_summary;
 pub mod mavlink_link;
 pub mod mcap_log;

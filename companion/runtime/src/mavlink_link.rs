@@ -16,6 +16,7 @@ use crate::error::{Result, RuntimeError};
 use crate::offboard::Command;
 use crate::setpoint::Setpoint;
 use crate::frames::{vec_enu_to_ned, yaw_enu_to_ned, Frames};
+use crate::link_url::{parse_url, LinkUrl};
 use crate::vehicle::VehicleState;
 use mavlink::dialects::common::{self as c, MavMessage};
 use mavlink::{Connectable, Connection, MavConnection, MavHeader, MavlinkVersion, SerialConfig, UdpConfig, UdpMode};
@@ -28,38 +29,6 @@ use std::time::Duration;
 /// SET_POSITION_TARGET_LOCAL_NED type_mask: position + velocity + acceleration + yaw used, only
 /// yaw rate ignored (bit 11 = 0x0800). Bit 9 (force) clear: the a-fields are accelerations.
 pub const TYPE_MASK_PVA_YAW: u16 = 0x0800;
-
-/// Where the MAVLink link goes.
-#[derive(Clone, Debug, PartialEq)]
-pub enum LinkUrl {
-    /// `udpin:HOST:PORT` (bind, reply to the last sender) / `udpout:HOST:PORT` (send there).
-    Udp { bind: bool, addr: String },
-    /// `serial:DEVICE:BAUD`.
-    Serial { device: String, baud: u32 },
-}
-
-/// Parse `udpin:HOST:PORT`, `udpout:HOST:PORT` or `serial:DEVICE:BAUD`.
-pub fn parse_url(url: &str) -> Result<LinkUrl> {
-    let bad = || RuntimeError::Mavlink(format!("`{url}`: expected udpin:HOST:PORT, udpout:HOST:PORT or serial:DEVICE:BAUD (e.g. serial:/dev/ttyACM0:921600)"));
-    let (scheme, addr) = url.split_once(':').ok_or_else(bad)?;
-    if scheme == "serial" {
-        let (device, baud) = addr.rsplit_once(':').ok_or_else(bad)?;
-        return match baud.parse::<u32>() {
-            Ok(b) if b > 0 && !device.is_empty() => Ok(LinkUrl::Serial { device: device.to_string(), baud: b }),
-            _ => Err(bad()),
-        };
-    }
-    let bind = match scheme {
-        "udpin" => true,
-        "udpout" => false,
-        _ => return Err(bad()),
-    };
-    let (host, port) = addr.rsplit_once(':').ok_or_else(bad)?;
-    if host.is_empty() || port.parse::<u16>().is_err() {
-        return Err(bad());
-    }
-    Ok(LinkUrl::Udp { bind, addr: addr.to_string() })
-}
 
 /// MAVLink 2 signing state of one link: the secret key, our link id and the replay-protection
 /// timestamps of every incoming stream. `Debug` never shows the key.
@@ -362,7 +331,7 @@ pub fn apply(v: &mut VehicleState, h: &MavHeader, msg: &MavMessage, now: f64) ->
             Some(("heartbeat", json!({"stamp": now, "system_id": h.system_id, "component_id": h.component_id, "custom_mode": hb.custom_mode, "base_mode": hb.base_mode.bits(), "armed": v.armed(), "mode": crate::vehicle::px4_mode_name(hb.custom_mode)})))
         }
         MavMessage::LOCAL_POSITION_NED(p) => {
-            v.on_local_position(fafp_core::Vec3::new(p.x, p.y, p.z), fafp_core::Vec3::new(p.vx, p.vy, p.vz), now);
+            v.on_local_position(fafp_types::Vec3::new(p.x, p.y, p.z), fafp_types::Vec3::new(p.vx, p.vy, p.vz), now);
             Some(("local_position_ned", json!({"stamp": now, "time_boot_ms": p.time_boot_ms, "x": p.x, "y": p.y, "z": p.z, "vx": p.vx, "vy": p.vy, "vz": p.vz})))
         }
         MavMessage::ATTITUDE(a) => {
@@ -382,20 +351,7 @@ pub fn apply(v: &mut VehicleState, h: &MavHeader, msg: &MavMessage, now: f64) ->
 mod tests {
     use super::*;
     use crate::setpoint::Source;
-    use fafp_core::Vec3;
-
-    #[test]
-    fn urls() {
-        assert!(parse_url("udpin:0.0.0.0:14540").is_ok());
-        assert!(parse_url("udpout:127.0.0.1:14580").is_ok());
-        assert!(parse_url("tcpin:0.0.0.0:1").is_err());
-        assert!(parse_url("udpin:0.0.0.0").is_err());
-        assert!(parse_url("udpin::5").is_err());
-        assert_eq!(parse_url("serial:/dev/ttyACM0:921600").unwrap(), LinkUrl::Serial { device: "/dev/ttyACM0".into(), baud: 921600 });
-        for bad in ["serial:/dev/ttyACM0", "serial::921600", "serial:/dev/ttyS0:0", "serial:/dev/ttyS0:fast"] {
-            assert!(parse_url(bad).unwrap_err().to_string().contains("serial:DEVICE:BAUD"), "{bad}");
-        }
-    }
+    use fafp_types::Vec3;
 
     #[test]
     fn no_dangerous_defaults() {

@@ -15,7 +15,7 @@
 //! ```
 use crate::config::OffboardCfg;
 use crate::vehicle::{is_offboard, px4_main_mode, px4_sub_mode, VehicleState, PX4_MAIN_AUTO, PX4_SUB_AUTO_LAND};
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 
 /// MAV_CMD_DO_SET_MODE.
 pub const CMD_DO_SET_MODE: u16 = 176;

@@ -1,6 +1,6 @@
 //! The planning loop, on its own thread: every `period` (K_exec·Δt = 0.8 s), or as soon as inputs
 //! are fresh while no plan is valid, build the planner input exactly as the benchmark does
-//! ([`fafp_core::rollout::observe`]: ego frame facing the target, R_obs/M crop of the recent lidar
+//! ([`fafp_plan::observe::observe`]: ego frame facing the target, R_obs/M crop of the recent lidar
 //! points, L-sample target history at Δt) and plan. A new plan is published time-stamped; a planner
 //! error or an invalid plan keeps the last valid plan (it runs out on its own, then the streamer
 //! holds) unless its checked prefix now runs into a perceived point ([`runs_into`]), which drops
@@ -10,19 +10,22 @@ use crate::config::CompanionConfig;
 use crate::mcap_log::Topic;
 use crate::shared::{lock, Shared};
 use crate::timed_plan::TimedPlan;
-use fafp_core::mission::Mission;
-use fafp_core::perception::PointIndex;
-use fafp_core::rollout::{observe_guided, predict_and_plan, Planner, Predictor, UavState};
-use fafp_core::trail_guide::TrailGuide;
-use fafp_core::smoothing::Shaping;
-use fafp_core::error::CoreError;
-use fafp_core::Vec3;
+use fafp_types::protocol::ReplanSetup;
+use fafp_plan::local_points::PointIndex;
+use fafp_plan::observe::{observe_guided, predict_and_plan};
+use fafp_types::planner::Planner;
+use fafp_types::vehicle::UavState;
+use fafp_types::predictor::Predictor;
+use fafp_plan::trail_guide::TrailGuide;
+use fafp_plan::smoothing::Shaping;
+use fafp_types::error::CoreError;
+use fafp_types::Vec3;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub struct Planning {
-    pub mission: Mission,
+    pub setup: ReplanSetup,
     pub planner: Box<dyn Planner>,
     pub predictor: Box<dyn Predictor>,
     pub period_s: f64,
@@ -41,12 +44,12 @@ pub struct Planning {
 impl Planning {
     /// The planning half of `companion run`, from its config and mission (`companion replay` builds
     /// the same from a flight's config).
-    pub fn new(cfg: &CompanionConfig, mission: Mission, mut planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Self {
-        let r = &mission.rollout;
+    pub fn new(cfg: &CompanionConfig, setup: ReplanSetup, mut planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Self {
+        let r = &setup.rollout;
         let period_s = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
-        cfg.planning.configure(planner.as_mut(), &mission);
-        let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, mission.uav.radius, r.track_tolerance));
-        let clamp = crate::streamer::clamp_limits(&cfg.setpoint, &mission);
+        cfg.planning.configure(planner.as_mut(), &setup);
+        let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, setup.radius, r.track_tolerance));
+        let clamp = crate::streamer::clamp_limits(&cfg.setpoint, &setup);
         Planning {
             period_s,
             min_period_s: cfg.planning.min_period_s,
@@ -54,7 +57,7 @@ impl Planning {
             shaping: cfg.planning.shaping(),
             trail_guide,
             fence: (clamp.box_min, clamp.box_max),
-            mission,
+            setup,
             planner,
             predictor,
         }
@@ -62,12 +65,12 @@ impl Planning {
 
     /// How many target samples the input store must keep for [`ReplanInput::history`].
     pub fn history_samples(&self) -> usize {
-        fafp_core::trail_guide::samples_kept(self.trail_guide.as_ref(), self.mission.rollout.history)
+        fafp_plan::trail_guide::samples_kept(self.trail_guide.as_ref(), self.setup.rollout.history)
     }
 }
 
-pub use fafp_core::tracking::start_state;
-use fafp_core::feasibility::FEASIBLE_PREFIX_STEPS;
+pub use fafp_plan::execution::start_state;
+use fafp_plan::safety::feasibility::FEASIBLE_PREFIX_STEPS;
 
 /// A plan whose checked prefix goes farther outside the geofence box (the altitude band included)
 /// than its start point by more than this (m) is rejected as a planner failure.
@@ -134,12 +137,12 @@ pub struct Replanned {
 /// that the vehicle can fly its prefix and that it stays in the geofence. The planning loop and
 /// `companion replay` both call this, so a replayed flight plans as the flight did.
 pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
-    let r = &p.mission.rollout;
+    let r = &p.setup.rollout;
     let uav = start_state(input.measured, input.planned, p.replan_from_plan_within_m);
     let index = PointIndex::new(input.points);
-    let (obs, guide_back) = observe_guided(&p.mission, &uav, input.yaw, input.history, &index, p.trail_guide.as_ref());
+    let (obs, guide_back) = observe_guided(&p.setup, &uav, input.yaw, input.history, &index, p.trail_guide.as_ref());
     let started = Instant::now();
-    let result = predict_and_plan(&p.mission, &obs, p.planner.as_mut(), p.predictor.as_ref(), input.replan_index, 0.0);
+    let result = predict_and_plan(&p.setup, &obs, p.planner.as_mut(), p.predictor.as_ref(), input.replan_index, 0.0);
     let latency_s = started.elapsed().as_secs_f64();
     // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
     let result = result.and_then(|ego| {
@@ -147,7 +150,7 @@ pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
         let mut pts = Vec::with_capacity(ego.len() + 1);
         pts.push(uav.position);
         pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));
-        fafp_core::feasibility::check_prefix(&pts, p.mission.uav.max_speed, r.dt, r.k_exec)?;
+        fafp_plan::safety::feasibility::check_prefix(&pts, p.setup.max_speed, r.dt, r.k_exec)?;
         let steps = FEASIBLE_PREFIX_STEPS * r.k_exec;
         match leaves_fence(&pts, steps, &p.fence.0, &p.fence.1) {
             Some((j, out)) => Err(CoreError::InvalidPlan(format!("waypoint {j} of the plan is {out:.2} m outside the geofence (z {:.2} m)", pts[j].z))),
@@ -160,11 +163,11 @@ pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
 /// After a failed replan: the waypoint of the kept plan (its checked prefix from `now`) that runs
 /// into a perceived point, if any; the plan is then dropped.
 pub fn kept_plan_runs_into(p: &Planning, plan: &TimedPlan, now: f64, points: &[[f32; 3]]) -> Option<usize> {
-    runs_into(plan, now, FEASIBLE_PREFIX_STEPS * p.mission.rollout.k_exec, points, p.mission.uav.radius)
+    runs_into(plan, now, FEASIBLE_PREFIX_STEPS * p.setup.rollout.k_exec, points, p.setup.radius)
 }
 
 pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
-    let r = p.mission.rollout.clone();
+    let r = p.setup.rollout.clone();
     p.planner.reset();
     let mut last_plan_at: Option<f64> = None;
     let mut replan_index = 0usize;

@@ -18,8 +18,8 @@ use crate::mcap_log::Topic;
 use crate::planning_loop::{self, Planning, ReplanInput};
 use crate::timed_plan::TimedPlan;
 use crate::vehicle::VehicleState;
-use fafp_core::rollout::UavState;
-use fafp_core::Vec3;
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
 use serde::Serialize;
 
 /// One logged replan and its replay.
@@ -142,7 +142,7 @@ fn speeds(pts: &[Vec3], dt: f32) -> Vec<f32> {
 /// Replay the replans of the flight log `bytes` with `cfg` (the flight's, or other settings to try)
 /// and `planning`, built from it as `companion run` builds it.
 pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Result<ReplaySummary> {
-    let dt = planning.mission.rollout.dt;
+    let dt = planning.setup.rollout.dt;
     let mut inputs = InputStore::new(cfg.inputs.clone(), planning.history_samples(), dt).keep_points_s(cfg.collision_prevention.memory_s);
     let frames = Frames::new(cfg.home_enu);
     let mut vehicle = VehicleState::default();
@@ -228,13 +228,13 @@ mod tests {
     use crate::codec::plan_msg::encode_plan;
     use crate::config::LogCfg;
     use crate::mcap_log::{self, LogSender};
-    use fafp_core::mission::Mission;
-    use fafp_core::planners::follow_prior::FollowPrior;
-    use fafp_core::predictor::ConstantVelocityPredictor;
+    use fafp_types::protocol::ReplanSetup;
+    use fafp_plan::planners::follow_prior::FollowPrior;
+    use fafp_plan::predictor::ConstantVelocityPredictor;
 
     fn planning(cfg: &CompanionConfig) -> Planning {
-        let mission = Mission::for_flight(4.0, 5.0, [1.0, 6.0], 2.5).unwrap();
-        Planning::new(cfg, mission, Box::new(FollowPrior), Box::new(ConstantVelocityPredictor::default()))
+        let setup = ReplanSetup::for_flight(4.0, 5.0, [1.0, 6.0], 2.5).unwrap();
+        Planning::new(cfg, setup, Box::new(FollowPrior), Box::new(ConstantVelocityPredictor::default()))
     }
 
     /// A flight log as `companion run` writes one: a target flying +x at 2 m/s, a pole beside its
@@ -290,8 +290,8 @@ mod tests {
         assert_eq!(s.same_outcome, 4, "the replay plans where the flight was rejected");
         assert!(s.plans.iter().all(|p| p.prefix_speeds.len() == 8 && (p.target_distance_m - (4.0 + 0.2 * (p.t / 0.1 + 20.0)) as f32).abs() < 0.05), "{:?}", s.plans);
         // Another planner: other plans at the same moments.
-        let mission = Mission::for_flight(4.0, 5.0, [1.0, 6.0], 2.5).unwrap();
-        let chase = Planning::new(&cfg, mission, Box::new(fafp_core::planners::direct_chase::DirectChase::default()), Box::new(ConstantVelocityPredictor::default()));
+        let setup = ReplanSetup::for_flight(4.0, 5.0, [1.0, 6.0], 2.5).unwrap();
+        let chase = Planning::new(&cfg, setup, Box::new(fafp_plan::planners::direct_chase::DirectChase::default()), Box::new(ConstantVelocityPredictor::default()));
         let o = replay(&cfg, chase, &bytes).unwrap();
         assert_eq!(o.replans, 5);
         assert_eq!(o.same_plan, 0, "{:?}", o.plans);

@@ -20,8 +20,9 @@ use crate::mcap_log::{self, LogCounts, LogHandle, LogSender, Topic};
 use crate::planning_loop::{self, Planning};
 use crate::shared::{lock, Report, Shared};
 use crate::{monitor, streamer, zenoh_io};
-use fafp_core::mission::Mission;
-use fafp_core::rollout::{Planner, Predictor};
+use fafp_types::protocol::ReplanSetup;
+use fafp_types::planner::Planner;
+use fafp_types::predictor::Predictor;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -49,13 +50,13 @@ fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>
 }
 
 impl Companion {
-    pub fn start(cfg: CompanionConfig, mission: Mission, planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Result<Self> {
+    pub fn start(cfg: CompanionConfig, setup: ReplanSetup, planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Result<Self> {
         let (log, log_handle): (LogSender, Option<LogHandle>) =
             if cfg.log.path.is_empty() { (LogSender::disabled(), None) } else { mcap_log::start(&cfg.log).map(|(s, h)| (s, Some(h)))? };
         let link = Arc::new(Link::open(&cfg.mavlink, Duration::from_millis(100))?);
         let session = zenoh_io::open(&cfg.zenoh)?;
-        let planning = Planning::new(&cfg, mission.clone(), planner, predictor);
-        let r = &mission.rollout;
+        let planning = Planning::new(&cfg, setup.clone(), planner, predictor);
+        let r = &setup.rollout;
         let trail_samples = planning.history_samples();
         let shared = Arc::new(Shared {
             clock: UnixClock::new(),
@@ -95,7 +96,7 @@ impl Companion {
             }
         })?);
 
-        let (sh, c2, m2) = (shared.clone(), cfg.clone(), mission);
+        let (sh, c2, m2) = (shared.clone(), cfg.clone(), setup);
         let streamer = Some(spawn("streamer", move || streamer::run(sh, link, c2, m2))?);
         Ok(Companion { shared, session, subs, streamer, others, log: log_handle, heartbeat_timeout: cfg.mavlink.heartbeat_timeout_s })
     }

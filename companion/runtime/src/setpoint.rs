@@ -1,6 +1,6 @@
 //! The setpoint the streamer sends, and the safety gate in front of it: a pure, total clamp
 //! (non-finite → hold, speed/acceleration limits, geofence/altitude box).
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use serde::Serialize;
 
 /// Where a setpoint came from.

@@ -12,8 +12,8 @@ use crate::offboard::{Desired, Offboard, Phase};
 use crate::setpoint::{clamp, yaw_toward, Clamp, Setpoint, Source};
 use crate::shared::{lock, Shared};
 use crate::timed_plan::TimedPlan;
-use fafp_core::mission::Mission;
-use fafp_core::Vec3;
+use fafp_types::protocol::ReplanSetup;
+use fafp_types::Vec3;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -113,17 +113,17 @@ impl Selector {
     }
 }
 
-/// Clamp box and limits from config + mission (a zero-height fence z range = the mission altitude band).
-pub fn clamp_limits(c: &SetpointCfg, m: &Mission) -> Clamp {
+/// Clamp box and limits from the config and the vehicle's limits (a zero-height fence z range = the altitude band).
+pub fn clamp_limits(c: &SetpointCfg, m: &ReplanSetup) -> Clamp {
     let mut lo = Vec3::from(c.geofence_min);
     let mut hi = Vec3::from(c.geofence_max);
     if lo.z == hi.z {
-        lo.z = m.uav.altitude_band[0];
-        hi.z = m.uav.altitude_band[1];
+        lo.z = m.altitude_band[0];
+        hi.z = m.altitude_band[1];
     }
     Clamp {
-        max_speed: if c.max_speed > 0.0 { c.max_speed } else { m.uav.max_speed },
-        max_accel: if c.max_accel > 0.0 { c.max_accel } else { m.uav.max_accel },
+        max_speed: if c.max_speed > 0.0 { c.max_speed } else { m.max_speed },
+        max_accel: if c.max_accel > 0.0 { c.max_accel } else { m.max_accel },
         box_min: lo,
         box_max: hi,
     }
@@ -146,7 +146,7 @@ pub fn setpoint_json(sp: &Setpoint, sent: &Setpoint, cpr: &CpReport, now: f64, s
 /// Step (s) of the plan samples collision prevention's tracked path follows.
 const PATH_STEP_S: f64 = 0.05;
 
-pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: Mission) {
+pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: ReplanSetup) {
     let period = Duration::from_secs_f64(1.0 / cfg.setpoint.rate_hz);
     if let Err(e) = crate::rt::set_realtime(cfg.setpoint.realtime_priority) {
         if cfg.setpoint.realtime_priority > 0 {
@@ -154,10 +154,10 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, mission: 
         }
     }
     let hb_period = 1.0 / cfg.mavlink.heartbeat_hz;
-    let limits = clamp_limits(&cfg.setpoint, &mission);
+    let limits = clamp_limits(&cfg.setpoint, &setup);
     let cpc = &cfg.collision_prevention;
-    let cp_params = cpc.params(mission.uav.radius);
-    let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, mission.target.altitude);
+    let cp_params = cpc.params(setup.radius);
+    let mut machine = Offboard::new(cfg.offboard.clone(), cfg.mavlink.heartbeat_timeout_s, setup.altitude);
     let mut selector = match cfg.setpoint.yaw_mode {
         YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
         YawMode::Target => Selector::new(0.0),

@@ -1,8 +1,8 @@
 //! A world-frame plan anchored in time: `points[k]` is where to be at `t0 + k·dt` (points[0] is the
 //! UAV position the plan started from). Sampled by the streamer at its own clock as the benchmark's
-//! tracked execution samples it (`fafp_core::tracking::sample_waypoints`): position piecewise
+//! tracked execution samples it (`fafp_plan::execution::sample_waypoints`): position piecewise
 //! linear, velocity interpolated between segment mid-points.
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimedPlan {
@@ -39,7 +39,7 @@ impl TimedPlan {
         if n == 1 {
             return Some(PlanSample { position: self.points[0], velocity: Vec3::zeros(), acceleration: Vec3::zeros() });
         }
-        let (position, velocity, acceleration) = fafp_core::tracking::sample_waypoints(&self.points, self.dt as f32, (t - self.t0) / self.dt);
+        let (position, velocity, acceleration) = fafp_plan::execution::sample_waypoints(&self.points, self.dt as f32, (t - self.t0) / self.dt);
         Some(PlanSample { position, velocity, acceleration })
     }
 

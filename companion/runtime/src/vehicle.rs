@@ -1,6 +1,6 @@
 //! What the companion knows about the vehicle, folded from MAVLink messages (pure: time passed in).
 use crate::frames::{vec_ned_to_enu, yaw_ned_to_enu, Frames};
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 
 /// PX4 main mode OFFBOARD in `custom_mode` bits 16..24.
 pub const PX4_MAIN_OFFBOARD: u32 = 6;

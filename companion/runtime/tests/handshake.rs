@@ -3,7 +3,7 @@
 //! while streaming continues, and hold when the inputs go stale.
 mod common;
 
-use common::{free_ports, input_session, loopback_config, mission, unix};
+use common::{free_ports, input_session, loopback_config, setup, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
 use fafp_runtime::fake_autopilot::{intervals, FakeAutopilot, FakeOptions};
 use fafp_runtime::Companion;
@@ -20,9 +20,9 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
     let mut cfg = loopback_config(mav, zport, "test/hs", "direct-chase");
     cfg.offboard.retry_s = 1.0;
     cfg.offboard.stop_hold_s = 0.3;
-    let m = mission();
-    let planner = fafp_core::planners::make(&cfg.planner).unwrap();
-    let predictor = Box::new(fafp_core::predictor::ConstantVelocityPredictor::default());
+    let m = setup();
+    let planner = fafp_plan::planners::make(&cfg.planner).unwrap();
+    let predictor = Box::new(fafp_plan::predictor::ConstantVelocityPredictor::default());
     let comp = Companion::start(cfg, m, planner, predictor).unwrap();
     let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
 

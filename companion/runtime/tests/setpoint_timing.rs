@@ -6,7 +6,7 @@
 //! (`FAFP_TIMING_S` changes its duration).
 mod common;
 
-use common::{free_ports, input_session, loopback_config, mission, unix};
+use common::{free_ports, input_session, loopback_config, setup, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
 use fafp_runtime::fake_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
 use fafp_runtime::Companion;
@@ -41,9 +41,9 @@ fn measure(secs: f64) -> Timing {
     let mut cfg = loopback_config(mav, zport, "timing", "future-mpc");
     cfg.planning.period_s = 0.05;
     cfg.offboard.stop_hold_s = 0.0;
-    let m = mission();
-    let planner = fafp_core::planners::make(&cfg.planner).unwrap();
-    let comp = Companion::start(cfg, m, planner, Box::new(fafp_core::predictor::ConstantVelocityPredictor::default())).unwrap();
+    let m = setup();
+    let planner = fafp_plan::planners::make(&cfg.planner).unwrap();
+    let comp = Companion::start(cfg, m, planner, Box::new(fafp_plan::predictor::ConstantVelocityPredictor::default())).unwrap();
     let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
     let z = input_session(zport);
     // A ring of pillar points around the UAV so the MPC has obstacles to work on.

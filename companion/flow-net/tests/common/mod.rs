@@ -1,9 +1,11 @@
 //! Synthetic samples and planner inputs for the tests (no data files needed).
 #![allow(dead_code)]
-use fafp_core::ego::EgoFrame;
-use fafp_core::rng::Rng;
-use fafp_core::rollout::{Limits, PlannerInput, TargetFutures, UavState};
-use fafp_core::Vec3;
+use fafp_types::ego::EgoFrame;
+use fafp_types::rng::Rng;
+use fafp_types::planner::PlannerInput;
+use fafp_types::vehicle::{Limits, UavState};
+use fafp_types::predictor::TargetFutures;
+use fafp_types::Vec3;
 use fafp_flow_net::config::Config;
 use fafp_flow_net::data::Sample;
 use fafp_flow_net::features::{build, RawCondition};

@@ -4,7 +4,7 @@
 //! Non-finite points (no return), and finite ones whose world coordinates overflow f32, are dropped
 //! and counted; a cloud whose points are all non-finite, or whose pose is, is rejected.
 use super::Reject;
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use foxglove::messages::PointCloud;
 use nalgebra::{Quaternion, UnitQuaternion};
 use prost::Message;

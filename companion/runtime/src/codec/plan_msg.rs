@@ -45,7 +45,7 @@ pub fn decode_plan(bytes: &[u8]) -> Option<PlanView> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fafp_core::Vec3;
+    use fafp_types::Vec3;
 
     #[test]
     fn plan_roundtrip() {

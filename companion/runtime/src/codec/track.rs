@@ -2,7 +2,7 @@
 //! `{"stamp": s, "frame": "enu", "position": [x,y,z], "velocity": [vx,vy,vz], "id": 0}`.
 //! Unknown fields are ignored; missing, mistyped or non-finite ones reject the sample.
 use super::Reject;
-use fafp_core::Vec3;
+use fafp_types::Vec3;
 use serde_json::Value;
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,7 +1,7 @@
 //! Scaffolding the runtime's loopback tests share: free ports, the companion's config for a test,
 //! the embedded mission, and a Zenoh peer session that publishes the companion's inputs.
 #![allow(dead_code)] // each test binary uses its own part
-use fafp_core::mission::Mission;
+use fafp_types::protocol::ReplanSetup;
 use fafp_runtime::config::{CompanionConfig, Overrides};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use zenoh::Wait;
@@ -17,8 +17,9 @@ pub fn unix() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
 }
 
-pub fn mission() -> Mission {
-    Mission::from_toml(include_str!("../../../../mission_configs/id_forest_medium.toml")).unwrap()
+/// The vehicle of mission_configs/id_forest_medium.toml: 4 m/s, 5 m/s², altitudes 1–6 m, following at 2.5 m.
+pub fn setup() -> ReplanSetup {
+    ReplanSetup::for_flight(4.0, 5.0, [1.0, 6.0], 2.5).unwrap()
 }
 
 /// The default config on loopback: MAVLink `udpin` on `mav`, Zenoh listening on `zport`, key

@@ -1,0 +1,315 @@
+//! A planning method as data: which planner, which network, which safety layer with which settings.
+//! A benchmark row, an ablation and a flight all name a [`Method`]: a preset by name
+//! ([`Method::preset`]: the paper's methods and our ablations) or a TOML file of the same struct
+//! ([`Method::from_toml`]), so what flies is what was benchmarked.
+//!
+//! ```toml
+//! planner = "flow"          # flow | future-mpc | direct-chase | follow-prior
+//! network = "adapter"       # flow only: base | adapter | vpred
+//! steps = 12                # flow only: sampling steps
+//! noise_scale = 0.25        # flow only: initial-noise temperature
+//! geometry = "cylinders"    # flow only: points | cylinders | capsules (what the safety layer measures against)
+//! [safety]                  # flow only; absent = none
+//! kind = "embedded"         # none | embedded | post-hoc | safeflow | safeflowmatcher
+//! segments = true           # RSEPSS settings (embedded, post-hoc); unnamed ones are the paper's
+//! ```
+use crate::flow::rsepss::RsepssConfig;
+use crate::flow::sampler::{CbfConfig, Safety, SamplerConfig, NOISE_SCALE};
+use crate::safety::clearance::Geometry;
+use serde::{Deserialize, Serialize};
+
+/// The planner a method runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlannerKind {
+    /// A learned flow network sampled by `flow::sampler` with the method's safety layer.
+    Flow,
+    /// The paper's hand-designed reference (`planners::future_mpc`).
+    FutureMpc,
+    /// Naive: straight at the target (`planners::direct_chase`).
+    DirectChase,
+    /// Obstacle-blind: the follow prior itself (`planners::follow_prior`).
+    FollowPrior,
+}
+
+/// Which trained flow network a flow method samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Network {
+    /// x-pred Transformer with pooled future conditioning (`flow-base`).
+    Base,
+    /// `Base` with the gated future adapter (`flow-adapter`; what every safe flow method samples).
+    Adapter,
+    /// The velocity-prediction ablation (`flow-vpred`).
+    Vpred,
+}
+
+impl Network {
+    /// The name of the network's weights (weights/<name>.safetensors).
+    pub fn weights_name(self) -> &'static str {
+        match self {
+            Network::Base => "flow-base",
+            Network::Adapter => "flow-adapter",
+            Network::Vpred => "flow-vpred",
+        }
+    }
+}
+
+/// A planning method. Fields after `planner` apply to flow methods only, and a non-flow method that
+/// sets one is refused, so a file means what it says.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Method {
+    pub planner: PlannerKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<Network>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_scale: Option<f32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geometry: Option<Geometry>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<Safety>,
+}
+
+/// The flow methods that differ from `flow-adapter` only in their safety layer (the paper's
+/// controlled comparison), their obstacle-geometry ablations and our RSEPSS ablations.
+const SAFE_FLOW_BASES: [&str; 4] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher"];
+/// RSEPSS variants (suffix of `ours` / `flow-posthoc`): see [`rsepss_variant`].
+const RSEPSS_VARIANTS: [&str; 6] = ["paper", "segments", "spread", "segspread", "unguarded", "hold"];
+/// Obstacle-geometry variants (suffix of any safe flow method).
+const GEOMETRY_VARIANTS: [&str; 2] = ["points", "capsules"];
+
+/// The RSEPSS settings a variant suffix names ([`RsepssConfig::ours`] without one).
+fn rsepss_variant(suffix: Option<&str>) -> Option<RsepssConfig> {
+    Some(match suffix {
+        None => RsepssConfig::ours(),
+        Some("paper") => RsepssConfig::default(),
+        Some("segments") => RsepssConfig::segment_aware(),
+        Some("spread") => RsepssConfig::spreading(),
+        Some("segspread") => RsepssConfig::segments_spread(),
+        Some("unguarded") => RsepssConfig::unguarded(),
+        Some("hold") => RsepssConfig::final_holding_guard(),
+        Some(_) => return None,
+    })
+}
+
+impl Method {
+    /// A non-flow planner.
+    pub fn plain(planner: PlannerKind) -> Method {
+        Method { planner, network: None, steps: None, noise_scale: None, geometry: None, safety: None }
+    }
+
+    /// A flow network sampled with `sampler`.
+    pub fn flow(network: Network, sampler: SamplerConfig) -> Method {
+        Method { planner: PlannerKind::Flow, network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety) }
+    }
+
+    /// Every preset name, in the order `--help` lists them.
+    pub fn preset_names() -> Vec<String> {
+        let mut v: Vec<String> = ["direct-chase", "follow-prior", "future-mpc", "flow-base", "flow-adapter", "flow-vpred"].iter().map(|s| s.to_string()).collect();
+        for base in SAFE_FLOW_BASES {
+            v.push(base.into());
+            for g in GEOMETRY_VARIANTS {
+                v.push(format!("{base}-{g}"));
+            }
+        }
+        for base in &SAFE_FLOW_BASES[..2] {
+            for r in RSEPSS_VARIANTS {
+                v.push(format!("{base}-{r}"));
+            }
+        }
+        v
+    }
+
+    /// The method a preset name stands for:
+    /// - `direct-chase`, `follow-prior`, `future-mpc`: the hand-designed planners;
+    /// - `flow-base`, `flow-adapter`, `flow-vpred`: a network sampled without a safety layer;
+    /// - `ours` (RSEPSS embedded in every sampling step, [`RsepssConfig::ours`]), `flow-posthoc`
+    ///   (the same RSEPSS once after sampling), `safeflow`, `safeflowmatcher`: the adapter network
+    ///   with that safety layer, measured against the covering cylinders;
+    /// - `<safe flow>-points` / `-capsules`: against the raw samples / capsule tiles;
+    /// - `ours-` / `flow-posthoc-` `paper` (the paper's point-only RSEPSS), `segments`, `spread`,
+    ///   `segspread` (one or two of our extensions), `unguarded` (all but the prefix guard), `hold`
+    ///   (the guard on the final trajectory only, holding instead of turning).
+    pub fn preset(name: &str) -> Option<Method> {
+        let plain = |k| Some(Method::plain(k));
+        let unsafe_flow = |n| Some(Method::flow(n, SamplerConfig::default()));
+        match name {
+            "direct-chase" => return plain(PlannerKind::DirectChase),
+            "follow-prior" => return plain(PlannerKind::FollowPrior),
+            "future-mpc" => return plain(PlannerKind::FutureMpc),
+            "flow-base" => return unsafe_flow(Network::Base),
+            "flow-adapter" => return unsafe_flow(Network::Adapter),
+            "flow-vpred" => return unsafe_flow(Network::Vpred),
+            _ => {}
+        }
+        let base = SAFE_FLOW_BASES.iter().copied().filter(|b| name == *b || name.starts_with(&format!("{b}-"))).max_by_key(|b| b.len())?;
+        let tail = &name[base.len()..];
+        let mut rest: Vec<&str> = if tail.is_empty() { vec![] } else { tail.strip_prefix('-')?.split('-').collect() };
+        if rest.iter().any(|s| s.is_empty()) {
+            return None;
+        }
+        let geometry = match rest.last() {
+            Some(&"points") => Some(Geometry::Points),
+            Some(&"capsules") => Some(Geometry::Capsules),
+            _ => None,
+        };
+        if geometry.is_some() {
+            rest.pop();
+        }
+        let geometry = geometry.unwrap_or_default();
+        let variant = match rest.as_slice() {
+            [] => None,
+            [v] if base == "ours" || base == "flow-posthoc" => Some(*v),
+            _ => return None,
+        };
+        if variant.is_some() && geometry != Geometry::default() {
+            return None;
+        }
+        let rsepss = rsepss_variant(variant)?;
+        let safety = match base {
+            "ours" => Safety::Embedded(rsepss),
+            "flow-posthoc" => Safety::PostHoc(rsepss),
+            "safeflow" => Safety::SafeFlow(CbfConfig::default()),
+            _ => Safety::SafeFlowMatcher(CbfConfig::default()),
+        };
+        Some(Method::flow(Network::Adapter, SamplerConfig { steps: 12, safety, geometry, noise_scale: NOISE_SCALE }))
+    }
+
+    /// Parse and check a method file.
+    pub fn from_toml(text: &str) -> Result<Method, String> {
+        let m: Method = toml::from_str(text).map_err(|e| e.to_string())?;
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// The method as TOML (a file [`Method::from_toml`] reads back unchanged).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Refuse settings that do not apply or are out of range, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.planner != PlannerKind::Flow {
+            for (set, field) in [(self.network.is_some(), "network"), (self.steps.is_some(), "steps"), (self.noise_scale.is_some(), "noise_scale"), (self.geometry.is_some(), "geometry"), (self.safety.is_some(), "safety")] {
+                if set {
+                    return Err(format!("`{field}` applies to flow methods only (planner = \"flow\")"));
+                }
+            }
+            return Ok(());
+        }
+        if self.network.is_none() {
+            return Err("`network` is required for a flow method (base, adapter or vpred)".into());
+        }
+        if self.steps == Some(0) {
+            return Err("`steps` must be >= 1".into());
+        }
+        if let Some(s) = self.noise_scale {
+            if !(s.is_finite() && s >= 0.0) {
+                return Err(format!("`noise_scale` must be a finite number >= 0, got {s}"));
+            }
+        }
+        match self.safety {
+            Some(Safety::Embedded(r) | Safety::PostHoc(r)) => r.validate().map_err(|(f, e)| format!("`safety.{f}` {e}")),
+            Some(Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c)) => c.validate().map_err(|(f, e)| format!("`safety.{f}` {e}")),
+            _ => Ok(()),
+        }
+    }
+
+    /// The sampler of a flow method (defaults: 12 steps, [`NOISE_SCALE`], cylinders, no safety
+    /// layer); `None` for the other planners.
+    pub fn sampler(&self) -> Option<SamplerConfig> {
+        (self.planner == PlannerKind::Flow).then(|| {
+            let d = SamplerConfig::default();
+            SamplerConfig { steps: self.steps.unwrap_or(d.steps), safety: self.safety.unwrap_or(d.safety), geometry: self.geometry.unwrap_or(d.geometry), noise_scale: self.noise_scale.unwrap_or(d.noise_scale) }
+        })
+    }
+
+    /// The same method sampling at initial-noise temperature `scale` (flow methods; the others are
+    /// returned unchanged).
+    pub fn with_noise_scale(mut self, scale: f32) -> Method {
+        if self.planner == PlannerKind::Flow {
+            self.noise_scale = Some(scale);
+        }
+        self
+    }
+
+    /// The geometry and clearance its safety layer enforces (what `bench --contacts` diagnoses
+    /// against): RSEPSS / CBF d_safe for safe flow methods, the fitted cylinders + Future-MPC's d_safe,
+    /// else the default geometry and the paper's RSEPSS d_safe.
+    pub fn safety_model(&self) -> (Geometry, f32) {
+        let sampler = self.sampler();
+        match sampler.map(|s| (s.safety, s.geometry)) {
+            Some((Safety::Embedded(r) | Safety::PostHoc(r), g)) => (g, r.d_safe),
+            Some((Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c), g)) => (g, c.d_safe),
+            _ if self.planner == PlannerKind::FutureMpc => (Geometry::Cylinders, crate::planners::future_mpc::FutureMpc::default().d_safe),
+            _ => (Geometry::default(), RsepssConfig::default().d_safe),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_builds_and_round_trips_through_toml() {
+        let names = Method::preset_names();
+        assert_eq!(names.len(), 6 + 4 * 3 + 2 * 6, "{names:?}");
+        for n in &names {
+            let m = Method::preset(n).unwrap_or_else(|| panic!("preset `{n}`"));
+            m.validate().unwrap_or_else(|e| panic!("preset `{n}`: {e}"));
+            let text = m.to_toml();
+            assert_eq!(Method::from_toml(&text).unwrap_or_else(|e| panic!("`{n}`: {e}\n{text}")), m, "`{n}`");
+        }
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len());
+    }
+
+    #[test]
+    fn presets_mean_what_their_names_say() {
+        let ours = Method::preset("ours").unwrap().sampler().unwrap();
+        assert_eq!(ours.safety, Safety::Embedded(RsepssConfig::ours()));
+        assert_eq!((ours.steps, ours.geometry, ours.noise_scale), (12, Geometry::Cylinders, NOISE_SCALE));
+        assert_eq!(Method::preset("flow-posthoc-paper").unwrap().sampler().unwrap().safety, Safety::PostHoc(RsepssConfig::default()));
+        assert_eq!(Method::preset("safeflow-capsules").unwrap().sampler().unwrap().geometry, Geometry::Capsules);
+        assert_eq!(Method::preset("ours-hold").unwrap().sampler().unwrap().safety, Safety::Embedded(RsepssConfig::final_holding_guard()));
+        assert_eq!(Method::preset("flow-vpred").unwrap().network, Some(Network::Vpred));
+        assert_eq!(Method::preset("flow-vpred").unwrap().sampler().unwrap().safety, Safety::None);
+        assert_eq!(Method::preset("future-mpc").unwrap().sampler(), None);
+        for bad in ["ours-", "ours-bogus", "safeflow-paper", "ours-paper-points", "flow", "oursx", "ours-points-points"] {
+            assert!(Method::preset(bad).is_none(), "`{bad}` should not be a preset");
+        }
+    }
+
+    #[test]
+    fn the_shipped_method_file_is_the_preset() {
+        let file = Method::from_toml(include_str!("../../../mission_configs/methods/ours.toml")).unwrap();
+        assert_eq!(file, Method::preset("ours").unwrap());
+    }
+
+    #[test]
+    fn a_method_file_is_strict_and_names_the_field() {
+        let ok = "planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nsegments = true\n";
+        let m = Method::from_toml(ok).unwrap();
+        assert_eq!(m.sampler().unwrap().safety, Safety::Embedded(RsepssConfig { segments: true, ..RsepssConfig::default() }));
+        for (text, needle) in [
+            ("planner = \"flow\"\nnetwork = \"adapter\"\nstpes = 3\n", "stpes"),
+            ("planner = \"future-mpc\"\nnetwork = \"adapter\"\n", "network"),
+            ("planner = \"flow\"\n", "network"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\nsteps = 0\n", "steps"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\nnoise_scale = -1.0\n", "noise_scale"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nd_safe = -0.1\n", "d_safe"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nd_saef = 0.5\n", "d_saef"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"magic\"\n", "magic"),
+            ("planner = \"teleport\"\n", "teleport"),
+        ] {
+            let e = Method::from_toml(text).unwrap_err();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! Clearance-preserving smoothing of a plan, and its easing in from the velocity being flown, for a
+//! real vehicle: [`Shaping`] is what `companion run` applies to every plan. The benchmark executes
+//! plans as sampled, as the paper does, unless asked to fly them shaped (`companion bench --as-flown`).
+//!
+//! Why: the sampled plans are kinematically rough. Over the first 8 segments (dt 0.2 s) of each FCITL
+//! plan the second differences were 2.0–5.8 m/s² RMS per flight (peaks near 19), against a vehicle
+//! that lags its velocity setpoint by ≈ 0.3 s. A plan's first segment also need not continue the
+//! vehicle's velocity, so every replan stepped the velocity setpoint. The vehicle drifted 0.3–0.8 m
+//! off each 0.8 s prefix (docs/results/benchmarks_history.md, "Benchmark v1: where contacts come from, and FCITL tracking").
+//!
+//! What: a few gradient steps on the summed squared second differences (acceleration·dt²) of
+//! `[p₋₁, p₀, q₁ … q_H]`. Here p₀ is the fixed start and p₋₁ = p₀ − v₀·dt makes the first segment
+//! continue the measured velocity. A point's move is kept only if it leaves its clearance at least
+//! min(its clearance before, `min_clearance`), so a smoothed point is never closer than d_safe to the
+//! obstacle model unless the plan already was. It also stays within `max_shift` of the planned point,
+//! so the plan's intent (which side of a tree) is kept.
+use crate::safety::clearance::{self, Clearance, Geometry};
+use fafp_types::Vec3;
+
+/// How a plan is shaped before it is flown: eased in from the start velocity, then smoothed. One
+/// definition for `companion run` and for the benchmark's `--as-flown` rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shaping {
+    /// The first this-many waypoints eased in from the start velocity ([`ease_in`]; 0 = off).
+    pub ease_in_steps: usize,
+    /// [`smooth`] (`iterations` 0 = off); its `min_clearance` is also the easing's floor.
+    pub smooth: SmoothConfig,
+}
+
+impl Shaping {
+    pub fn is_off(&self) -> bool {
+        self.ease_in_steps == 0 && self.smooth.iterations == 0
+    }
+
+    /// `traj` = the plan's H waypoints after the start `p0` moving at `v0`, in the frame of
+    /// `obstacles` (the planner's ego frame, ground at `ground_z`). The obstacle model (the one the
+    /// flow planners' repair uses) is built only when something is on.
+    pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, obstacles: &[Vec3], ground_z: f32) -> Vec<Vec3> {
+        if self.is_off() {
+            return traj;
+        }
+        let model = clearance::build(obstacles, ground_z, Geometry::default());
+        let eased = ease_in(&traj, p0, v0, dt, self.ease_in_steps, model.as_ref(), self.smooth.min_clearance);
+        smooth(&eased, p0, v0, dt, model.as_ref(), &self.smooth)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmoothConfig {
+    /// Gradient steps; 0 = off.
+    pub iterations: usize,
+    /// Step on the 4th-difference gradient; stable below 1/8.
+    pub step: f32,
+    /// Clearance a move may not cross below (m); the RSEPSS d_safe.
+    pub min_clearance: f32,
+    /// Largest distance a waypoint may end from where the planner put it (m).
+    pub max_shift: f32,
+}
+
+impl Default for SmoothConfig {
+    fn default() -> Self {
+        SmoothConfig { iterations: 0, step: 0.1, min_clearance: 0.6, max_shift: 0.5 }
+    }
+}
+
+/// `traj` = H waypoints at t0 + k·dt (k = 1..H) after the start `p0` moving at `v0`; same frame as
+/// `model`. Returns the smoothed H waypoints (the input unchanged when iterations = 0).
+pub fn smooth(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, model: &dyn Clearance, cfg: &SmoothConfig) -> Vec<Vec3> {
+    let h = traj.len();
+    if cfg.iterations == 0 || h < 2 || !(dt > 0.0) {
+        return traj.to_vec();
+    }
+    // pts[0] = p₋₁, pts[1] = p₀ (both fixed), pts[2..] = q₁..q_H.
+    let mut pts = Vec::with_capacity(h + 2);
+    pts.push(p0 - v0 * dt);
+    pts.push(p0);
+    pts.extend_from_slice(traj);
+    let clear = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    let n = pts.len();
+    let mut acc = vec![Vec3::zeros(); n];
+    for _ in 0..cfg.iterations {
+        // a_k for interior k; the free end has none.
+        for k in 1..n - 1 {
+            acc[k] = pts[k - 1] - pts[k] * 2.0 + pts[k + 1];
+        }
+        acc[0] = Vec3::zeros();
+        acc[n - 1] = Vec3::zeros();
+        let old = pts.clone();
+        for j in 2..n {
+            // ∂/∂p_j of ½Σ|a_k|² = a_{j-1} − 2a_j + a_{j+1}.
+            let next = if j + 1 < n { acc[j + 1] } else { Vec3::zeros() };
+            let g = acc[j - 1] - acc[j] * 2.0 + next;
+            let mut q = old[j] - g * cfg.step;
+            let from_plan = q - traj[j - 2];
+            if from_plan.norm() > cfg.max_shift {
+                q = traj[j - 2] + from_plan * (cfg.max_shift / from_plan.norm());
+            }
+            let before = clear(&old[j]);
+            if q.iter().all(|v| v.is_finite()) && clear(&q) >= before.min(cfg.min_clearance) {
+                pts[j] = q;
+            }
+        }
+    }
+    pts.split_off(2)
+}
+
+/// Ease a new plan in from the velocity being flown. Its first `steps` waypoints are replaced by a
+/// cubic Hermite curve from the start `p0` moving at `v0` to waypoint `steps` moving at the plan's
+/// own velocity there, so the streamed velocity is continuous at the replan instead of stepping to
+/// the new plan's first segment. A velocity step is what a flight controller turns into tracking
+/// error: PX4 v1.16 SIH saw steps of up to 4 m/s within one 50 ms setpoint at replans, and a
+/// cross-track error p95 of 0.8 m (docs/BENCHMARKS.md, "Flying through real PX4"). The curve is
+/// taken only if every replaced waypoint keeps a clearance of at least min(the plan's own there,
+/// `min_clearance`); otherwise the plan is returned unchanged. `traj` = H waypoints at k·dt
+/// (k = 1..H) after `p0`, the same frame as `model`.
+pub fn ease_in(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, steps: usize, model: &dyn Clearance, min_clearance: f32) -> Vec<Vec3> {
+    let h = traj.len();
+    if steps == 0 || h < steps + 1 || !(dt > 0.0) || !v0.iter().all(|x| x.is_finite()) {
+        return traj.to_vec();
+    }
+    let clear = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    // Waypoint `steps` (index steps − 1) and the plan's central-difference velocity there.
+    let end = traj[steps - 1];
+    let before = if steps >= 2 { traj[steps - 2] } else { p0 };
+    let v_end = (traj[steps] - before) / (2.0 * dt);
+    let t = steps as f32 * dt;
+    let mut out = traj.to_vec();
+    for (k, q) in out.iter_mut().take(steps - 1).enumerate() {
+        let s = (k + 1) as f32 / steps as f32;
+        let (s2, s3) = (s * s, s * s * s);
+        let b = p0 * (2.0 * s3 - 3.0 * s2 + 1.0) + v0 * (t * (s3 - 2.0 * s2 + s)) + end * (3.0 * s2 - 2.0 * s3) + v_end * (t * (s3 - s2));
+        if !b.iter().all(|x| x.is_finite()) || clear(&b) < clear(q).min(min_clearance) {
+            return traj.to_vec();
+        }
+        *q = b;
+    }
+    out
+}
+
+/// Root-mean-square second difference / dt² (m/s²) of `[p₀, traj…]`: how jagged a plan is.
+pub fn rms_acceleration(traj: &[Vec3], p0: Vec3, dt: f32) -> f32 {
+    let pts: Vec<Vec3> = std::iter::once(p0).chain(traj.iter().copied()).collect();
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let s: f32 = pts.windows(3).map(|w| (w[0] - w[1] * 2.0 + w[2]).norm_squared()).sum();
+    (s / (pts.len() - 2) as f32).sqrt() / (dt * dt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::safety::clearance::{Cylinders, Points};
+    use crate::safety::cylinder_fit::Cylinder;
+    use fafp_types::rng::Rng;
+
+    fn jagged(rng: &mut Rng) -> Vec<Vec3> {
+        (1..=32).map(|k| Vec3::new(0.6 * k as f32, 0.15 * rng.normal() as f32, 0.05 * rng.normal() as f32)).collect()
+    }
+
+    #[test]
+    fn smoother_plans_continue_the_start_velocity() {
+        let mut rng = Rng::new(5);
+        let t = jagged(&mut rng);
+        let cfg = SmoothConfig { iterations: 30, ..Default::default() };
+        let none = Points(&[]);
+        let s = smooth(&t, Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0), 0.2, &none, &cfg);
+        let (a0, a1) = (rms_acceleration(&t, Vec3::zeros(), 0.2), rms_acceleration(&s, Vec3::zeros(), 0.2));
+        assert!(a1 < 0.5 * a0, "acceleration rms {a0} -> {a1}");
+        assert!(s.iter().zip(&t).all(|(a, b)| (a - b).norm() <= cfg.max_shift + 1e-5));
+        let off = smooth(&t, Vec3::zeros(), Vec3::zeros(), 0.2, &none, &SmoothConfig::default());
+        assert_eq!(off, t, "0 iterations = unchanged");
+    }
+
+    /// Flying +x at 2 m/s; the new plan turns to +y at once from the same start.
+    fn turn() -> (Vec<Vec3>, Vec3) {
+        ((1..=16).map(|k| Vec3::new(0.0, 0.4 * k as f32, 0.0)).collect(), Vec3::new(2.0, 0.0, 0.0))
+    }
+
+    /// Largest change of segment velocity along `[p0, traj…]`, including from `v0` into the first.
+    fn largest_step(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32) -> f32 {
+        let mut v = vec![v0];
+        let pts: Vec<Vec3> = std::iter::once(p0).chain(traj.iter().copied()).collect();
+        v.extend(pts.windows(2).map(|w| (w[1] - w[0]) / dt));
+        v.windows(2).map(|w| (w[1] - w[0]).norm()).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn an_eased_plan_starts_with_the_velocity_being_flown() {
+        let (new, v0) = turn();
+        let none = Points(&[]);
+        let e = ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, 0.6);
+        let (before, after) = (largest_step(&new, Vec3::zeros(), v0, 0.2), largest_step(&e, Vec3::zeros(), v0, 0.2));
+        assert!(after < 0.7 * before, "largest velocity step {before} -> {after} m/s");
+        assert_eq!(&e[2..], &new[2..], "the curve joins the plan at waypoint `steps`");
+        assert_eq!(ease_in(&new, Vec3::zeros(), v0, 0.2, 0, &none, 0.6), new, "0 steps = the plan");
+        let straight: Vec<Vec3> = (1..=16).map(|k| v0 * 0.2 * k as f32).collect();
+        let s = ease_in(&straight, Vec3::zeros(), v0, 0.2, 3, &none, 0.6);
+        assert!(s.iter().zip(&straight).all(|(a, b)| (a - b).norm() < 1e-5), "a plan already continuing v0 is kept");
+    }
+
+    #[test]
+    fn easing_is_refused_where_it_would_cut_toward_an_obstacle() {
+        let (new, v0) = turn();
+        // A post inside the turn: the curve would pass within 0.3 m of it.
+        let model = Cylinders(vec![Cylinder { cx: 0.45, cy: 0.25, r: 0.1, z0: f32::NEG_INFINITY, z1: 10.0 }]);
+        let free = ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &Points(&[]), 0.6);
+        assert!(free.iter().zip(&new).any(|(q, n)| model.nearest(q).unwrap().0 < model.nearest(n).unwrap().0.min(0.6)),
+                "the test's post must block the free curve");
+        assert_eq!(ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &model, 0.6), new);
+    }
+
+    #[test]
+    fn no_point_is_moved_below_the_clearance_floor() {
+        let mut rng = Rng::new(9);
+        let model = Cylinders(vec![
+            Cylinder { cx: 6.0, cy: 0.9, r: 0.4, z0: f32::NEG_INFINITY, z1: 10.0 },
+            Cylinder { cx: 12.0, cy: -0.8, r: 0.3, z0: f32::NEG_INFINITY, z1: 10.0 },
+        ]);
+        let cfg = SmoothConfig { iterations: 40, ..Default::default() };
+        for _ in 0..50 {
+            let t = jagged(&mut rng);
+            let s = smooth(&t, Vec3::zeros(), Vec3::new(2.0, 0.5 * rng.normal() as f32, 0.0), 0.2, &model, &cfg);
+            for (a, b) in t.iter().zip(&s) {
+                let (da, db) = (model.nearest(a).unwrap().0, model.nearest(b).unwrap().0);
+                assert!(db >= da.min(cfg.min_clearance) - 1e-5, "clearance {da} -> {db}");
+            }
+        }
+    }
+
+    #[test]
+    fn shaping_eases_in_then_smooths_and_off_is_the_plan() {
+        let (new, v0) = turn();
+        let smooth_cfg = SmoothConfig { iterations: 30, ..Default::default() };
+        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg };
+        let none = Points(&[]);
+        let by_hand = smooth(&ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, smooth_cfg.min_clearance), Vec3::zeros(), v0, 0.2, &none, &smooth_cfg);
+        assert_eq!(on.apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), by_hand);
+        assert_ne!(by_hand, new, "the test's plan must change");
+        assert!(Shaping::default().is_off());
+        assert_eq!(Shaping::default().apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), new);
+    }
+}
