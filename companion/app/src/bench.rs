@@ -24,7 +24,8 @@ pub struct BenchArgs {
     /// claims and the figures into --out.
     #[arg(long, default_value = "id")]
     pub suite: String,
-    /// Comma-separated methods, e.g. future-mpc,direct-chase.
+    /// Comma-separated methods: preset names (`companion method` lists them), e.g.
+    /// future-mpc,direct-chase, or method files (*.toml, e.g. mission_configs/methods/ours.toml).
     #[arg(long, value_delimiter = ',', default_value = "future-mpc")]
     pub methods: Vec<String>,
     /// Output directory for summary.json, tables.md, episodes.csv, meta.json.

@@ -1,20 +1,21 @@
 //! `companion` — the FAFP companion-computer application.
 //!
 //! Flight: `run` (Zenoh inputs → planner → 20 Hz PX4 offboard setpoints, MCAP log), `monitor`, `log`,
-//! `method`, `scene`. With the default feature `lab` also the laboratory: `bench` (the fixed ID/OOD benchmark,
+//! `method`. With the default feature `lab` also the laboratory: `scene`, `bench` (the fixed ID/OOD benchmark,
 //! its calibration and the paper suite), `plot`, `data` (expert demonstrations), `train` and
 //! `train-predictor`. `cargo build --release -p companion --no-default-features` builds the flight
 //! binary alone (no benchmark, plotting or training code; docs/GUIDE.md, "Deploy on a vehicle").
 //! The binary owns all I/O; the methods live in `fafp-plan`, the benchmark in `fafp-bench`.
 mod log_cmd;
 mod method_cmd;
-// Both serve the flight commands and the laboratory; parts are unused in a flight-only build.
-#[cfg_attr(not(feature = "lab"), allow(dead_code))]
+#[cfg(feature = "lab")]
 mod missions;
 mod monitor_cmd;
+// Serves the flight commands and the laboratory; parts are unused in a flight-only build.
 #[cfg_attr(not(feature = "lab"), allow(dead_code))]
 mod registry;
 mod run_cmd;
+#[cfg(feature = "lab")]
 mod scene_cmd;
 
 #[cfg(feature = "lab")]
@@ -51,6 +52,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    #[cfg(feature = "lab")]
     /// Export one benchmark episode (obstacles, target track, UAV start, surface cloud) as JSON.
     Scene(scene_cmd::SceneArgs),
     #[cfg(feature = "lab")]
@@ -81,6 +83,7 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
+        #[cfg(feature = "lab")]
         Cmd::Scene(a) => scene_cmd::run(a),
         #[cfg(feature = "lab")]
         Cmd::Bench(a) => bench_cmd(a),

@@ -21,7 +21,7 @@ pub struct PlotArgs {
     /// Effective episode index K.
     #[arg(long)]
     pub episode: usize,
-    /// Comma-separated methods to roll out and draw.
+    /// Comma-separated methods to roll out and draw (preset names or method files).
     #[arg(long, value_delimiter = ',', default_value = "direct-chase,future-mpc")]
     pub methods: Vec<String>,
     /// Output PNG.

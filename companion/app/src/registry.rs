@@ -2,7 +2,7 @@
 //! (`fafp_plan::method`), predictors by name (one place to register a new one).
 use anyhow::{anyhow, Context, Result};
 use fafp_plan::flow::rsepss::RsepssConfig;
-use fafp_plan::method::{Method, PlannerKind};
+use fafp_plan::method::{Method, FLOW};
 use fafp_plan::planners;
 use fafp_plan::safety::clearance::Geometry;
 use fafp_plan::predictor::ConstantVelocityPredictor;
@@ -48,17 +48,12 @@ pub fn make_planner_with(name: &str, noise_scale: Option<f32>) -> Result<Box<dyn
 /// once per process).
 pub fn build(m: &Method) -> Result<Box<dyn Planner>> {
     m.validate().map_err(|e| anyhow!(e))?;
-    let name = match m.planner {
-        PlannerKind::Flow => {
-            let (Some(network), Some(sampler)) = (m.network, m.sampler()) else { unreachable!("validated flow method") };
-            let p = fafp_flow_net::FlowPlanner::load(network.weights_name(), &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("{e}"))?;
-            return Ok(Box::new(p.with_config(sampler)));
-        }
-        PlannerKind::FutureMpc => "future-mpc",
-        PlannerKind::DirectChase => "direct-chase",
-        PlannerKind::FollowPrior => "follow-prior",
-    };
-    planners::make(name).ok_or_else(|| anyhow!("planner `{name}` is not built in"))
+    if m.planner == FLOW {
+        let (Some(network), Some(sampler)) = (m.network, m.sampler()) else { unreachable!("validated flow method") };
+        let p = fafp_flow_net::FlowPlanner::load(network.weights_name(), &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("{e}"))?;
+        return Ok(Box::new(p.with_config(sampler)));
+    }
+    planners::make(&m.planner).ok_or_else(|| anyhow!("planner `{}` is not built in", m.planner))
 }
 
 /// The predictor every method shares by default (the paper: one target predictor for all methods):

@@ -2,7 +2,6 @@
 use crate::registry;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use fafp_bench::mission::Mission;
 use fafp_types::protocol::ReplanSetup;
 use fafp_runtime::config::{CompanionConfig, Overrides};
 use fafp_runtime::Companion;
@@ -65,7 +64,8 @@ pub struct RunArgs {
     /// MCAP flight log path.
     #[arg(long)]
     log: Option<String>,
-    /// Planner name (overrides the config's `planner`).
+    /// Method: a preset name (`companion method` lists them) or a method file (*.toml); overrides
+    /// the config's `planner`.
     #[arg(long)]
     planner: Option<String>,
     /// Target predictor (overrides the config's `predictor`): `learned` (the default; its weights
@@ -101,15 +101,28 @@ pub fn load_config(path: Option<&PathBuf>) -> Result<CompanionConfig> {
 /// paper's rollout.
 pub fn load_setup(path: Option<&PathBuf>, cfg: &CompanionConfig) -> Result<ReplanSetup> {
     match path {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            Ok(Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))?.replan_setup())
-        }
+        Some(path) => mission_setup(path),
         None => {
             let f = &cfg.flight;
             ReplanSetup::for_flight(f.max_speed, f.max_accel, f.altitude_band, f.altitude).context("config [flight]")
         }
     }
+}
+
+#[cfg(feature = "lab")]
+fn mission_setup(path: &PathBuf) -> Result<ReplanSetup> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(fafp_bench::mission::Mission::from_toml(&text).with_context(|| format!("mission {}", path.display()))?.replan_setup())
+}
+
+/// The flight-only build has no benchmark code to read a mission with.
+#[cfg(not(feature = "lab"))]
+fn mission_setup(path: &PathBuf) -> Result<ReplanSetup> {
+    Err(anyhow!(
+        "mission {}: this is the flight-only build (no benchmark code), which flies from the config's [flight] section; \
+         benchmark missions and scenes (--mission, --scene) need the full build (`cargo build --release -p companion`)",
+        path.display()
+    ))
 }
 
 /// With a scene: its home (the default of `home_enu`) and, unless given, its mission's file.

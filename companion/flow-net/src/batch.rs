@@ -1,5 +1,6 @@
 //! Samples → batched tensors in the network's normalised space.
 use crate::config::{Config, NormStats};
+#[cfg(feature = "train")]
 use crate::data::Sample;
 use crate::features::{aux_dim, fut_dim, hist_dim, CondFeatures, OBS_DIM, UAV_DIM};
 use crate::model::CondBatch;
@@ -58,6 +59,7 @@ pub fn denormalise(norm: &NormStats, centre: &[f32], x: &[f32]) -> Vec<f32> {
 }
 
 /// Normalised expert trajectories [B, T, 3·wpt].
+#[cfg(feature = "train")]
 pub fn target_batch(cfg: &Config, norm: &NormStats, samples: &[&Sample]) -> Result<Tensor> {
     let v: Vec<f32> = samples
         .iter()

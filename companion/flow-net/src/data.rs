@@ -1,16 +1,20 @@
 //! Expert JSONL (scene-aligned, `fafp.expert.v1`) → training samples. Only successful records with
 //! a full H-waypoint expert are used. Futures come from a swappable [`Predictor`] (constant velocity
 //! during training here), computed once per record exactly as the planner would see them.
-use crate::config::Config;
-use crate::error::{io_err, FlowNetError, Result};
-use crate::features::{build, CondFeatures, RawCondition};
-use fafp_expert::episode::ExpertRecord;
-use fafp_types::predictor::{Predictor, PredictorInput};
-use fafp_types::vehicle::UavState;
-use fafp_types::Vec3;
-use serde::Deserialize;
-use std::io::BufRead;
-use std::path::Path;
+use crate::features::CondFeatures;
+#[cfg(feature = "train")]
+use {
+    crate::config::Config,
+    crate::error::{io_err, FlowNetError, Result},
+    crate::features::{build, RawCondition},
+    fafp_expert::episode::ExpertRecord,
+    fafp_types::predictor::{Predictor, PredictorInput},
+    fafp_types::vehicle::UavState,
+    fafp_types::Vec3,
+    serde::Deserialize,
+    std::io::BufRead,
+    std::path::Path,
+};
 
 #[derive(Clone, Debug)]
 pub struct Sample {
@@ -19,16 +23,19 @@ pub struct Sample {
     pub x1: Vec<f32>,
 }
 
+#[cfg(feature = "train")]
 #[derive(Deserialize)]
 struct SplitFile {
     train: Vec<String>,
     val: Vec<String>,
 }
 
+#[cfg(feature = "train")]
 fn v3(a: &[f32; 3]) -> Vec3 {
     Vec3::new(a[0], a[1], a[2])
 }
 
+#[cfg(feature = "train")]
 /// One record → a sample (None for unsuccessful / incomplete records).
 pub fn record_sample(
     cfg: &Config,
@@ -90,6 +97,7 @@ pub fn record_sample(
     }
 }
 
+#[cfg(feature = "train")]
 /// All usable samples of one scene file.
 pub fn load_scene(cfg: &Config, path: &Path, predictor: &dyn Predictor) -> Result<Vec<Sample>> {
     let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
@@ -110,6 +118,7 @@ pub fn load_scene(cfg: &Config, path: &Path, predictor: &dyn Predictor) -> Resul
     Ok(out)
 }
 
+#[cfg(feature = "train")]
 /// A predictor that answers a repeated input from memory: the DAgger records of one state (one per
 /// expert) are adjacent and share the observation, so the (learned, costly) prediction runs once.
 struct RepeatMemo<'a> {
@@ -117,6 +126,7 @@ struct RepeatMemo<'a> {
     last: std::sync::Mutex<Option<(Vec<u32>, fafp_types::predictor::TargetFutures)>>,
 }
 
+#[cfg(feature = "train")]
 impl Predictor for RepeatMemo<'_> {
     fn name(&self) -> &str {
         self.inner.name()
@@ -139,6 +149,7 @@ impl Predictor for RepeatMemo<'_> {
     }
 }
 
+#[cfg(feature = "train")]
 /// Train and validation samples from an expert folder (`split.json` + `scenes/<id>.jsonl`).
 /// `max_scenes` caps scenes per split (0 = all), for smoke runs.
 pub fn load_split(

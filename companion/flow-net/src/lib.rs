@@ -19,8 +19,10 @@ pub mod fast;
 pub mod features;
 pub mod model;
 pub mod nn;
+#[cfg(feature = "train")]
 pub mod optim;
 pub mod planner;
+#[cfg(feature = "train")]
 pub mod train;
 
 pub use checkpoint::Model;

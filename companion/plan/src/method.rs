@@ -4,7 +4,7 @@
 //! ([`Method::from_toml`]), so what flies is what was benchmarked.
 //!
 //! ```toml
-//! planner = "flow"          # flow | future-mpc | direct-chase | follow-prior
+//! planner = "flow"          # flow, or a hand-designed planner: future-mpc | direct-chase | follow-prior
 //! network = "adapter"       # flow only: base | adapter | vpred
 //! steps = 12                # flow only: sampling steps
 //! noise_scale = 0.25        # flow only: initial-noise temperature
@@ -18,19 +18,10 @@ use crate::flow::sampler::{CbfConfig, Safety, SamplerConfig, NOISE_SCALE};
 use crate::safety::clearance::Geometry;
 use serde::{Deserialize, Serialize};
 
-/// The planner a method runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PlannerKind {
-    /// A learned flow network sampled by `flow::sampler` with the method's safety layer.
-    Flow,
-    /// The paper's hand-designed reference (`planners::future_mpc`).
-    FutureMpc,
-    /// Naive: straight at the target (`planners::direct_chase`).
-    DirectChase,
-    /// Obstacle-blind: the follow prior itself (`planners::follow_prior`).
-    FollowPrior,
-}
+/// `planner` of a flow method: a learned network sampled by `flow::sampler` with the method's safety
+/// layer. Any other `planner` names a hand-designed planner of [`crate::planners`] (`future-mpc`,
+/// `direct-chase`, `follow-prior`, and whatever [`crate::planners::make`] builds).
+pub const FLOW: &str = "flow";
 
 /// Which trained flow network a flow method samples.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -55,12 +46,13 @@ impl Network {
     }
 }
 
-/// A planning method. Fields after `planner` apply to flow methods only, and a non-flow method that
-/// sets one is refused, so a file means what it says.
+/// A planning method. The fields after `planner` apply to flow methods only; a hand-designed planner
+/// that sets one is refused, so a file means what it says.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Method {
-    pub planner: PlannerKind,
+    /// `flow` or a name in [`crate::planners::NAMES`].
+    pub planner: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub network: Option<Network>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -96,19 +88,19 @@ fn rsepss_variant(suffix: Option<&str>) -> Option<RsepssConfig> {
 }
 
 impl Method {
-    /// A non-flow planner.
-    pub fn plain(planner: PlannerKind) -> Method {
-        Method { planner, network: None, steps: None, noise_scale: None, geometry: None, safety: None }
+    /// A hand-designed planner of [`crate::planners`].
+    pub fn plain(planner: &str) -> Method {
+        Method { planner: planner.to_string(), network: None, steps: None, noise_scale: None, geometry: None, safety: None }
     }
 
     /// A flow network sampled with `sampler`.
     pub fn flow(network: Network, sampler: SamplerConfig) -> Method {
-        Method { planner: PlannerKind::Flow, network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety) }
+        Method { planner: FLOW.to_string(), network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety) }
     }
 
     /// Every preset name, in the order `--help` lists them.
     pub fn preset_names() -> Vec<String> {
-        let mut v: Vec<String> = ["direct-chase", "follow-prior", "future-mpc", "flow-base", "flow-adapter", "flow-vpred"].iter().map(|s| s.to_string()).collect();
+        let mut v: Vec<String> = crate::planners::NAMES.iter().chain(&["flow-base", "flow-adapter", "flow-vpred"]).map(|s| s.to_string()).collect();
         for base in SAFE_FLOW_BASES {
             v.push(base.into());
             for g in GEOMETRY_VARIANTS {
@@ -124,7 +116,8 @@ impl Method {
     }
 
     /// The method a preset name stands for:
-    /// - `direct-chase`, `follow-prior`, `future-mpc`: the hand-designed planners;
+    /// - `direct-chase`, `follow-prior`, `future-mpc` (every name in [`crate::planners::NAMES`]): the
+    ///   hand-designed planners;
     /// - `flow-base`, `flow-adapter`, `flow-vpred`: a network sampled without a safety layer;
     /// - `ours` (RSEPSS embedded in every sampling step, [`RsepssConfig::ours`]), `flow-posthoc`
     ///   (the same RSEPSS once after sampling), `safeflow`, `safeflowmatcher`: the adapter network
@@ -134,12 +127,11 @@ impl Method {
     ///   `segspread` (one or two of our extensions), `unguarded` (all but the prefix guard), `hold`
     ///   (the guard on the final trajectory only, holding instead of turning).
     pub fn preset(name: &str) -> Option<Method> {
-        let plain = |k| Some(Method::plain(k));
+        if crate::planners::NAMES.contains(&name) {
+            return Some(Method::plain(name));
+        }
         let unsafe_flow = |n| Some(Method::flow(n, SamplerConfig::default()));
         match name {
-            "direct-chase" => return plain(PlannerKind::DirectChase),
-            "follow-prior" => return plain(PlannerKind::FollowPrior),
-            "future-mpc" => return plain(PlannerKind::FutureMpc),
             "flow-base" => return unsafe_flow(Network::Base),
             "flow-adapter" => return unsafe_flow(Network::Adapter),
             "flow-vpred" => return unsafe_flow(Network::Vpred),
@@ -192,7 +184,10 @@ impl Method {
 
     /// Refuse settings that do not apply or are out of range, naming the field.
     pub fn validate(&self) -> Result<(), String> {
-        if self.planner != PlannerKind::Flow {
+        if self.planner != FLOW {
+            if !crate::planners::NAMES.contains(&self.planner.as_str()) {
+                return Err(format!("`planner` must be `{FLOW}` or one of {}, got `{}`", crate::planners::NAMES.join(", "), self.planner));
+            }
             for (set, field) in [(self.network.is_some(), "network"), (self.steps.is_some(), "steps"), (self.noise_scale.is_some(), "noise_scale"), (self.geometry.is_some(), "geometry"), (self.safety.is_some(), "safety")] {
                 if set {
                     return Err(format!("`{field}` applies to flow methods only (planner = \"flow\")"));
@@ -221,7 +216,7 @@ impl Method {
     /// The sampler of a flow method (defaults: 12 steps, [`NOISE_SCALE`], cylinders, no safety
     /// layer); `None` for the other planners.
     pub fn sampler(&self) -> Option<SamplerConfig> {
-        (self.planner == PlannerKind::Flow).then(|| {
+        (self.planner == FLOW).then(|| {
             let d = SamplerConfig::default();
             SamplerConfig { steps: self.steps.unwrap_or(d.steps), safety: self.safety.unwrap_or(d.safety), geometry: self.geometry.unwrap_or(d.geometry), noise_scale: self.noise_scale.unwrap_or(d.noise_scale) }
         })
@@ -230,7 +225,7 @@ impl Method {
     /// The same method sampling at initial-noise temperature `scale` (flow methods; the others are
     /// returned unchanged).
     pub fn with_noise_scale(mut self, scale: f32) -> Method {
-        if self.planner == PlannerKind::Flow {
+        if self.planner == FLOW {
             self.noise_scale = Some(scale);
         }
         self
@@ -244,7 +239,7 @@ impl Method {
         match sampler.map(|s| (s.safety, s.geometry)) {
             Some((Safety::Embedded(r) | Safety::PostHoc(r), g)) => (g, r.d_safe),
             Some((Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c), g)) => (g, c.d_safe),
-            _ if self.planner == PlannerKind::FutureMpc => (Geometry::Cylinders, crate::planners::future_mpc::FutureMpc::default().d_safe),
+            _ if self.planner == "future-mpc" => (Geometry::Cylinders, crate::planners::future_mpc::FutureMpc::default().d_safe),
             _ => (Geometry::default(), RsepssConfig::default().d_safe),
         }
     }

@@ -2,6 +2,7 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::features::{extract, Canon, RawFeatures};
+#[cfg(feature = "train")]
 use fafp_expert::episode::TargetObservation;
 use fafp_types::Vec3;
 
@@ -19,6 +20,7 @@ pub struct Sample {
 }
 
 impl Sample {
+    #[cfg(feature = "train")]
     /// A target observation of a driven rollout (`fafp_expert::episode::target_observations`).
     pub fn from_observation(scene_id: &str, o: &TargetObservation, dt: f32) -> Sample {
         Sample {
