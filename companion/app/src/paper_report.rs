@@ -31,10 +31,10 @@ fn display_name(m: &str) -> &str {
         "direct-chase" => "direct-chase",
         "follow-prior" => "follow prior (obstacle-blind; flow normalisation centre)",
         "ours-points" => "ours, clearance to raw obstacle samples (geometry ablation)",
-        "ours-capsules" => "ours, clearance to capsule tiles (geometry ablation; the earlier default)",
+        "ours-capsules" => "ours, clearance to capsule tiles (geometry ablation)",
         "ours-paper" => "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
         "ours-unguarded" => "ours without the executable-prefix guard",
-        "ours-hold" => "ours with a prefix guard that holds instead of turning round (the earlier ours)",
+        "ours-hold" => "ours with the prefix guard on the final trajectory only, holding instead of turning round",
         other => other,
     }
 }
@@ -343,11 +343,11 @@ mod tests {
         }
         write(&dir, Version::V1).unwrap();
         for f in ["tables.md", "claims.md"] {
-            // Two variants were renamed after that run (their labels named the history, not the variant).
+            // Two variants were relabelled after that run (their labels named the history, not the variant).
             let want = std::fs::read_to_string(src.join(f))
                 .unwrap()
-                .replace("the default in sessions 4–7", "the earlier default")
-                .replace("(ours in sessions 7–8)", "(the earlier ours)");
+                .replace("(geometry ablation; the default in sessions 4–7)", "(geometry ablation)")
+                .replace("a prefix guard that holds instead of turning round (ours in sessions 7–8)", "the prefix guard on the final trajectory only, holding instead of turning round");
             let got = std::fs::read_to_string(dir.join(f)).unwrap();
             assert_eq!(got, want, "{f} differs");
         }

@@ -66,25 +66,58 @@ pub struct Method {
 }
 
 /// The flow methods that differ from `flow-adapter` only in their safety layer (the paper's
-/// controlled comparison), their obstacle-geometry ablations and our RSEPSS ablations.
+/// controlled comparison).
 const SAFE_FLOW_BASES: [&str; 4] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher"];
-/// RSEPSS variants (suffix of `ours` / `flow-posthoc`): see [`rsepss_variant`].
-const RSEPSS_VARIANTS: [&str; 6] = ["paper", "segments", "spread", "segspread", "unguarded", "hold"];
-/// Obstacle-geometry variants (suffix of any safe flow method).
-const GEOMETRY_VARIANTS: [&str; 2] = ["points", "capsules"];
 
-/// The RSEPSS settings a variant suffix names ([`RsepssConfig::ours`] without one).
-fn rsepss_variant(suffix: Option<&str>) -> Option<RsepssConfig> {
-    Some(match suffix {
-        None => RsepssConfig::ours(),
-        Some("paper") => RsepssConfig::default(),
-        Some("segments") => RsepssConfig::segment_aware(),
-        Some("spread") => RsepssConfig::spreading(),
-        Some("segspread") => RsepssConfig::segments_spread(),
-        Some("unguarded") => RsepssConfig::unguarded(),
-        Some("hold") => RsepssConfig::final_holding_guard(),
-        Some(_) => return None,
-    })
+/// The RSEPSS ablations of `ours` and `flow-posthoc`: (suffix, settings).
+fn rsepss_variants() -> [(&'static str, RsepssConfig); 6] {
+    [
+        ("paper", RsepssConfig::default()),
+        ("segments", RsepssConfig::segment_aware()),
+        ("spread", RsepssConfig::spreading()),
+        ("segspread", RsepssConfig::segments_spread()),
+        ("unguarded", RsepssConfig::unguarded()),
+        ("hold", RsepssConfig::final_holding_guard()),
+    ]
+}
+
+/// The obstacle-geometry ablations of every safe flow method: (suffix, geometry).
+const GEOMETRY_VARIANTS: [(&str, Geometry); 2] = [("points", Geometry::Points), ("capsules", Geometry::Capsules)];
+
+/// A safe flow method: the adapter network, 12 steps, the fixed temperature, `safety` measured
+/// against `geometry`.
+fn safe_flow(safety: Safety, geometry: Geometry) -> Method {
+    Method::flow(Network::Adapter, SamplerConfig { steps: 12, safety, geometry, noise_scale: NOISE_SCALE })
+}
+
+/// `base`'s safety layer with RSEPSS settings `rsepss` (the CBF baselines have their own).
+fn safety_of(base: &str, rsepss: RsepssConfig) -> Safety {
+    match base {
+        "ours" => Safety::Embedded(rsepss),
+        "flow-posthoc" => Safety::PostHoc(rsepss),
+        "safeflow" => Safety::SafeFlow(CbfConfig::default()),
+        _ => Safety::SafeFlowMatcher(CbfConfig::default()),
+    }
+}
+
+/// Every preset, in the order `companion method` lists them.
+fn presets() -> Vec<(String, Method)> {
+    let mut v: Vec<(String, Method)> = crate::planners::NAMES.iter().map(|n| (n.to_string(), Method::plain(n))).collect();
+    for n in [Network::Base, Network::Adapter, Network::Vpred] {
+        v.push((n.weights_name().to_string(), Method::flow(n, SamplerConfig::default())));
+    }
+    for base in SAFE_FLOW_BASES {
+        v.push((base.to_string(), safe_flow(safety_of(base, RsepssConfig::ours()), Geometry::default())));
+        for (suffix, g) in GEOMETRY_VARIANTS {
+            v.push((format!("{base}-{suffix}"), safe_flow(safety_of(base, RsepssConfig::ours()), g)));
+        }
+    }
+    for base in &SAFE_FLOW_BASES[..2] {
+        for (suffix, r) in rsepss_variants() {
+            v.push((format!("{base}-{suffix}"), safe_flow(safety_of(base, r), Geometry::default())));
+        }
+    }
+    v
 }
 
 impl Method {
@@ -98,21 +131,9 @@ impl Method {
         Method { planner: FLOW.to_string(), network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety) }
     }
 
-    /// Every preset name, in the order `--help` lists them.
+    /// Every preset name, in the order `companion method` lists them.
     pub fn preset_names() -> Vec<String> {
-        let mut v: Vec<String> = crate::planners::NAMES.iter().chain(&["flow-base", "flow-adapter", "flow-vpred"]).map(|s| s.to_string()).collect();
-        for base in SAFE_FLOW_BASES {
-            v.push(base.into());
-            for g in GEOMETRY_VARIANTS {
-                v.push(format!("{base}-{g}"));
-            }
-        }
-        for base in &SAFE_FLOW_BASES[..2] {
-            for r in RSEPSS_VARIANTS {
-                v.push(format!("{base}-{r}"));
-            }
-        }
-        v
+        presets().into_iter().map(|(n, _)| n).collect()
     }
 
     /// The method a preset name stands for:
@@ -127,47 +148,7 @@ impl Method {
     ///   `segspread` (one or two of our extensions), `unguarded` (all but the prefix guard), `hold`
     ///   (the guard on the final trajectory only, holding instead of turning).
     pub fn preset(name: &str) -> Option<Method> {
-        if crate::planners::NAMES.contains(&name) {
-            return Some(Method::plain(name));
-        }
-        let unsafe_flow = |n| Some(Method::flow(n, SamplerConfig::default()));
-        match name {
-            "flow-base" => return unsafe_flow(Network::Base),
-            "flow-adapter" => return unsafe_flow(Network::Adapter),
-            "flow-vpred" => return unsafe_flow(Network::Vpred),
-            _ => {}
-        }
-        let base = SAFE_FLOW_BASES.iter().copied().filter(|b| name == *b || name.starts_with(&format!("{b}-"))).max_by_key(|b| b.len())?;
-        let tail = &name[base.len()..];
-        let mut rest: Vec<&str> = if tail.is_empty() { vec![] } else { tail.strip_prefix('-')?.split('-').collect() };
-        if rest.iter().any(|s| s.is_empty()) {
-            return None;
-        }
-        let geometry = match rest.last() {
-            Some(&"points") => Some(Geometry::Points),
-            Some(&"capsules") => Some(Geometry::Capsules),
-            _ => None,
-        };
-        if geometry.is_some() {
-            rest.pop();
-        }
-        let geometry = geometry.unwrap_or_default();
-        let variant = match rest.as_slice() {
-            [] => None,
-            [v] if base == "ours" || base == "flow-posthoc" => Some(*v),
-            _ => return None,
-        };
-        if variant.is_some() && geometry != Geometry::default() {
-            return None;
-        }
-        let rsepss = rsepss_variant(variant)?;
-        let safety = match base {
-            "ours" => Safety::Embedded(rsepss),
-            "flow-posthoc" => Safety::PostHoc(rsepss),
-            "safeflow" => Safety::SafeFlow(CbfConfig::default()),
-            _ => Safety::SafeFlowMatcher(CbfConfig::default()),
-        };
-        Some(Method::flow(Network::Adapter, SamplerConfig { steps: 12, safety, geometry, noise_scale: NOISE_SCALE }))
+        presets().into_iter().find(|(n, _)| n == name).map(|(_, m)| m)
     }
 
     /// Parse and check a method file.

@@ -11,7 +11,7 @@
 //!   ±20°, ±40°, ±60°, ±80° (away from the obstacle first) whose chord keeps the bound, and every
 //!   later prefix waypoint shifts with its end point, so the prefix keeps its shape and goes round;
 //! - otherwise, or when no turn keeps the bound, the prefix stops at the last sample before the
-//!   violation: every later prefix waypoint holds that point (the earlier guard, `ours-hold`: in a gap
+//!   violation: every later prefix waypoint holds that point (`ours-hold`, on the final trajectory only: in a gap
 //!   the model barely opens, the UAV held for 6 s while the network kept aiming at it,
 //!   docs/results/benchmarks_history.md).
 //! Points beyond the prefix are untouched, and the next replan starts from wherever the prefix

@@ -9,7 +9,7 @@
 //!   ([`crate::safety::cylinder_fit`], the geometry Future-MPC plans against; covering radii
 //!   over-approximate the surface), negative inside, with the outward surface normal. A wall is
 //!   tiled by 1 m cylinders whose radius reaches ≈ 0.35 m beyond a 0.3 m wall's face.
-//! - [`Geometry::Capsules`] (the earlier default, `ours-capsules`): the same pieces, each covered by the tighter of
+//! - [`Geometry::Capsules`] (`ours-capsules`): the same pieces, each covered by the tighter of
 //!   its cylinder and a capsule along its principal axis, so a wall tile is as thick as the wall's
 //!   samples. With the shipped network the covering cylinders track better at no contact cost on
 //!   episode seed 7 (docs/results/benchmarks_history.md, "Benchmark v1: the compact network retrained from scratch on DAgger round 2"): the extra 0.35 m off a wall face keeps plans
