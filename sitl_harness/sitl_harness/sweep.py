@@ -30,7 +30,7 @@ PAPER = {  # Table "Statistical stability for the PX4 flight-controller-in-the-l
 
 
 def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: int, extra: list[str],
-            port_base: int = 30000) -> dict:
+            port_base: int = 30000, missions: dict[str, Path] | None = None) -> dict:
     d = out / "runs" / f"{split.lower()}_{ep:03d}"
     res = d / "result.json"
     if res.exists():                                  # resumable: finished runs are kept, harness errors retried
@@ -38,13 +38,29 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
         if prev.get("status") != "error":
             return prev
     base = port_base + 20 * slot
-    cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(root / MISSIONS[split]), "--episode", str(ep),
+    mission = (missions or {}).get(split, root / MISSIONS[split])
+    cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(mission), "--episode", str(ep),
            "--companion", companion, "--out", str(d), "--mavlink-port", str(base), "--autopilot-port", str(base + 1),
            "--zenoh", f"tcp/127.0.0.1:{base + 2}", *extra]
     d.mkdir(parents=True, exist_ok=True)
     with open(d / "runner.log", "w") as log:
         subprocess.run(cmd, cwd=root, stdout=log, stderr=subprocess.STDOUT, timeout=300)
     return json.loads(res.read_text()) if res.exists() else {"status": "error", "message": "no result.json"}
+
+
+def reseeded_missions(root: Path, out: Path, seed: int) -> dict[str, Path]:
+    """The FCITL missions with `episode_seed = seed`, written under OUT/missions/: the same scene
+    families, other scenes (the mission's name, hence the vehicle limits `companion run` reads, stay)."""
+    paths = {}
+    (out / "missions").mkdir(parents=True, exist_ok=True)
+    for split, rel in MISSIONS.items():
+        text = (root / rel).read_text()
+        lines = [f"episode_seed = {seed}" if ln.split("=")[0].strip() == "episode_seed" else ln for ln in text.splitlines()]
+        if f"episode_seed = {seed}" not in lines:
+            raise SystemExit(f"{rel}: no top-level episode_seed line to replace")
+        paths[split] = out / "missions" / Path(rel).name
+        paths[split].write_text("\n".join(lines) + "\n")
+    return paths
 
 
 def add_autopilot_args(p: argparse.ArgumentParser) -> None:
@@ -169,6 +185,8 @@ def main(argv=None) -> int:
     p.add_argument("--ood", type=int, default=60, help="OOD combined-wall episodes (0..N-1)")
     p.add_argument("--first-episode", type=int, default=0,
                    help="start both splits at this episode (K..K+N-1), e.g. to fly episodes no setting was chosen on")
+    p.add_argument("--episode-seed", type=int, default=None,
+                   help="fly the missions' scenes from this episode seed instead of theirs (123): scenes no setting was chosen on")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
     add_autopilot_args(p)
@@ -179,12 +197,13 @@ def main(argv=None) -> int:
     jobs = [("ID", e) for e in range(k0, k0 + a.id)] + [("OOD", e) for e in range(k0, k0 + a.ood)]
     results: dict[str, list[dict]] = {"ID": [], "OOD": []}
     companion = str(Path(a.companion).resolve())
-    for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg),
+    missions = reseeded_missions(root, a.out, a.episode_seed) if a.episode_seed is not None else None
+    for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg, missions=missions),
                                   lambda j: f"{j[0]} ep {j[1]}"):
         results[split].append(r)
     table = aggregate(results)
     a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg, "episodes": {"first": k0, "id": a.id, "ood": a.ood}}, indent=2))
+    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg, "episodes": {"first": k0, "id": a.id, "ood": a.ood, "episode_seed": a.episode_seed}}, indent=2))
     (a.out / "fcitl_table.md").write_text(markdown(table))
     chart(table, a.out / "fcitl_bars.png")
     print(markdown(table))
