@@ -4,7 +4,7 @@
 //! Loopback only, ~10 s.
 mod common;
 use common::*;
-use fafp_runtime::fake_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
 use serde_json::Value;
 use std::process::Command;
 

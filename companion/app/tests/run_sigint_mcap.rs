@@ -3,7 +3,7 @@
 //! per-channel counts match what was sent and received. Loopback only, ~10 s.
 mod common;
 use common::*;
-use fafp_runtime::fake_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
 use fafp_runtime::log_summary::summarize;
 use std::process::Command;
 use std::time::Duration;

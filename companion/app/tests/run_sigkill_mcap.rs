@@ -4,7 +4,7 @@
 //! (0.5 s) + scheduling slack before the kill (the requirement: ≤ 1 s lost). Loopback only, ~8 s.
 mod common;
 use common::*;
-use fafp_runtime::fake_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
 use fafp_runtime::log_summary::summarize;
 use std::collections::BTreeMap;
 use std::process::Command;

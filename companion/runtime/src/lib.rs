@@ -24,7 +24,6 @@ pub mod codec;
 pub mod collision_prevention;
 pub mod config;
 pub mod error;
-pub mod fake_autopilot;
 pub mod frames;
 pub mod inputs;
 pub mod link_url;

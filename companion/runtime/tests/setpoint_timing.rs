@@ -8,7 +8,7 @@ mod common;
 
 use common::{free_ports, input_session, loopback_config, setup, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
-use fafp_runtime::fake_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
 use fafp_runtime::Companion;
 use std::time::{Duration, Instant};
 use zenoh::Wait;

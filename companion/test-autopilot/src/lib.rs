@@ -1,4 +1,5 @@
-//! A minimal PX4-like MAVLink peer for tests and SITL-free demos (not a simulator): it sends to the
+//! # fafp-test-autopilot — a minimal PX4-like MAVLink peer for the Rust tests (not a simulator, not
+//! part of any library's API; the PX4 emulator users fly against is `sitl_harness`'s): it sends to the
 //! companion's `udpin` port like PX4 does, heartbeats with PX4 custom modes, streams
 //! LOCAL_POSITION_NED of a point-mass that moves toward the setpoint while armed in OFFBOARD, and
 //! answers ARM and DO_SET_MODE. Like PX4 it answers a mode request twice (ACCEPTED, then the real
@@ -139,7 +140,7 @@ impl FakeAutopilot {
         let (cn, sm, st, rec) = (conn.clone(), sim.clone(), stop.clone(), record.clone());
         let rx = std::thread::spawn(move || {
             // Stands in for PX4's own real-time scheduling; best effort.
-            let _ = crate::rt::set_realtime(30);
+            let _ = fafp_runtime::rt::set_realtime(30);
             while !st.load(Ordering::Relaxed) {
                 let Ok((h, msg)) = cn.recv() else { continue };
                 let t = start.elapsed().as_secs_f64();
