@@ -13,7 +13,7 @@ pub struct MethodArgs {
 pub fn run(a: MethodArgs) -> Result<()> {
     match a.name {
         None => {
-            for n in registry::planner_names() {
+            for n in fafp_plan::method::Method::preset_names() {
                 println!("{n}");
             }
         }

@@ -16,17 +16,12 @@ pub fn method(name: &str) -> Result<Method> {
         let text = std::fs::read_to_string(name).with_context(|| format!("reading method file {name}"))?;
         return Method::from_toml(&text).map_err(|e| anyhow!("method file {name}: {e}"));
     }
-    Method::preset(name).ok_or_else(|| anyhow!("unknown method `{name}` (presets: {}; or a method file, *.toml)", planner_names().join(", ")))
+    Method::preset(name).ok_or_else(|| anyhow!("unknown method `{name}` (presets: {}; or a method file, *.toml)", Method::preset_names().join(", ")))
 }
 
 /// The geometry and clearance a method's safety layer enforces (for `bench --contacts`).
 pub fn safety_model(name: &str) -> (Geometry, f32) {
     method(name).map(|m| m.safety_model()).unwrap_or((Geometry::default(), RsepssConfig::default().d_safe))
-}
-
-/// Every preset name.
-pub fn planner_names() -> Vec<String> {
-    Method::preset_names()
 }
 
 /// A planner by preset name or method file, as the method says.
@@ -49,7 +44,7 @@ pub fn make_planner_with(name: &str, noise_scale: Option<f32>) -> Result<Box<dyn
 pub fn build(m: &Method) -> Result<Box<dyn Planner>> {
     m.validate().map_err(|e| anyhow!(e))?;
     if m.planner == FLOW {
-        let (Some(network), Some(sampler)) = (m.network, m.sampler()) else { unreachable!("validated flow method") };
+        let (Some(network), Some(sampler)) = (m.network, m.sampler()) else { return Err(anyhow!("flow method without a network")) };
         let p = fafp_flow_net::FlowPlanner::load(network.weights_name(), &fafp_flow_net::weights_dir()).map_err(|e| anyhow!("{e}"))?;
         return Ok(Box::new(p.with_config(sampler)));
     }

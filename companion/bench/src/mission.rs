@@ -288,7 +288,7 @@ fn d_target_clearance() -> f32 { 0.9 }
 fn d_leg() -> f32 { 18.0 }
 fn d_lateral() -> f32 { 0.6 }
 fn d_lat_acc() -> f32 { 2.0 }
-fn d_uav_radius() -> f32 { 0.25 }
+fn d_uav_radius() -> f32 { fafp_types::protocol::DEFAULT_RADIUS_M }
 fn d_start_behind() -> f32 { 4.0 }
 fn d_max_accel() -> f32 { 5.0 }
 fn d_alt_band() -> [f32; 2] { [1.0, 6.0] }

@@ -86,12 +86,13 @@ pub struct ReplanSetup {
     pub noise_seed: u64,
 }
 
-/// The vehicle radius of a flight without a mission: the benchmark's UAV radius.
-pub const FLIGHT_RADIUS_M: f32 = 0.25;
+/// The vehicle's hard-collision radius when nothing says otherwise: a benchmark mission's default
+/// `uav.radius` and a flight without a mission.
+pub const DEFAULT_RADIUS_M: f32 = 0.25;
 
 impl ReplanSetup {
     /// A flight's setup: the vehicle's limits, the following altitude and the paper's protocol
-    /// (noise seed 0, radius [`FLIGHT_RADIUS_M`]).
+    /// (noise seed 0, radius [`DEFAULT_RADIUS_M`]).
     pub fn for_flight(max_speed: f32, max_accel: f32, altitude_band: [f32; 2], altitude: f32) -> Result<ReplanSetup> {
         let bad = |field: &str, msg: String| Err(CoreError::SetupField { field: field.into(), reason: msg });
         if !(max_speed.is_finite() && max_speed > 0.0) {
@@ -107,7 +108,7 @@ impl ReplanSetup {
         if !(lo <= altitude && altitude <= hi) {
             return bad("altitude", format!("{altitude} m is outside the altitude band {altitude_band:?}"));
         }
-        Ok(ReplanSetup { rollout: Rollout::default(), radius: FLIGHT_RADIUS_M, max_speed, max_accel, altitude_band, altitude, noise_seed: 0 })
+        Ok(ReplanSetup { rollout: Rollout::default(), radius: DEFAULT_RADIUS_M, max_speed, max_accel, altitude_band, altitude, noise_seed: 0 })
     }
 }
 
