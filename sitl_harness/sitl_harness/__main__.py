@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -98,6 +99,7 @@ def _calibrate(a) -> int:
 
 def _autopilot(a) -> int:
     from .autopilot import Autopilot
+    from .peer_record import PeerRecord
     from .mavlink_link import SigningKeyError, load_signing_key
 
     key = None
@@ -108,7 +110,11 @@ def _autopilot(a) -> int:
             print(f"error: {e}", file=sys.stderr)
             return 2
     gcs = (("127.0.0.1", a.gcs_bind), ("127.0.0.1", a.gcs_port)) if a.gcs_port else None
-    ap = Autopilot(bind=("127.0.0.1", a.bind), remote=("127.0.0.1", a.remote), gcs=gcs, signing_key=key).start()
+    record = PeerRecord() if a.record else None
+    # SIGTERM ends the run as Ctrl-C does, so the record is written either way.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    ap = Autopilot(bind=("127.0.0.1", a.bind), remote=("127.0.0.1", a.remote), gcs=gcs, signing_key=key,
+                   record=record).start()
     print(f"autopilot: bound udp {ap.port}, sending to 127.0.0.1:{a.remote}"
           + (f", GCS link {a.gcs_bind} -> {a.gcs_port}" if gcs else "")
           + (", MAVLink 2 signing required" if key else ""), flush=True)
@@ -120,6 +126,8 @@ def _autopilot(a) -> int:
         pass
     finally:
         ap.stop()
+        if record is not None:
+            record.write(a.record)
     return 0
 
 
@@ -186,7 +194,10 @@ def main(argv=None) -> int:
     ap.add_argument("--remote", type=int, default=14540)
     ap.add_argument("--gcs-bind", type=int, default=18570)
     ap.add_argument("--gcs-port", type=int, default=0, help="also stream to this GCS port (PX4: 14550)")
-    ap.add_argument("--duration", type=float, default=0.0, help="s, 0 = until Ctrl-C")
+    ap.add_argument("--duration", type=float, default=0.0, help="s, 0 = until Ctrl-C or SIGTERM")
+    ap.add_argument("--record", type=Path, metavar="FILE",
+                    help="at exit, write what the peer sent (setpoints with kernel receive stamps, commands, "
+                         "heartbeats) and what was answered, as JSON (sitl_harness/peer_record.py)")
     ap.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
                     help="require MAVLink 2 signing with this key (file of 64 hex characters), as PX4 MAV_SIGN_CFG")
     ap.set_defaults(fn=_autopilot)

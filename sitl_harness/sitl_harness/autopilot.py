@@ -22,6 +22,7 @@ from .control import MulticopterController
 from .mavlink_link import UdpLink
 from .offboard_codec import SetpointRefused, decode_position_target
 from .params import Params
+from .peer_record import PeerRecord
 from .px4_modes import base_mode, custom_mode
 from .vehicle import QuadFDM
 
@@ -68,9 +69,12 @@ class SetpointRecord:
 class Autopilot:
     def __init__(self, params: Params | None = None, *, bind=("127.0.0.1", 14580),
                  remote=("127.0.0.1", 14540), gcs: tuple | None = None, sysid: int = 1,
-                 yaw_ned: float = 0.0, truth_rate_hz: float = 100.0, signing_key: bytes | None = None):
+                 yaw_ned: float = 0.0, truth_rate_hz: float = 100.0, signing_key: bytes | None = None,
+                 record: PeerRecord | None = None):
         """`signing_key` (32 bytes): require MAVLink 2 signing on every link, as PX4 with MAV_SIGN_CFG;
-        unsigned / badly signed commands and setpoints are ignored and counted (`signing_counts()`)."""
+        unsigned / badly signed commands and setpoints are ignored and counted (`signing_counts()`).
+        `record`: also note what the peer sent and what was answered (peer_record.py)."""
+        self.record = record
         self.params = params or Params()
         self.sysid, self.compid = sysid, 1
         self.fdm = QuadFDM(self.params, yaw_ned=yaw_ned)
@@ -196,12 +200,16 @@ class Autopilot:
         with self._lock:
             self._snapshot = truth
             self._truth.append(truth)
+        if self.record is not None:
+            self.record.on_state(stamp, self.cmd.armed, self.cmd.nav.name == "OFFBOARD")
 
     # ---- receive ------------------------------------------------------------------------------
     def _receive(self) -> None:
         for link in self.links:
             for msg in link.receive():
                 self.received += 1
+                if self.record is not None:
+                    self.record.on_message(msg.rx_stamp, msg)
                 try:
                     self._handle(link, msg)
                 except Exception as exc:      # a malformed message must never kill the autopilot
@@ -253,7 +261,8 @@ class Autopilot:
         t, state = self.fdm.t, self._state
 
         def ack(result, to=link):
-            to.send(to.mav.command_ack_encode(c, int(result), 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+            self._send_reply(to, to.mav.command_ack_encode(c, int(result), 0, 0, msg.get_srcSystem(),
+                                                           msg.get_srcComponent()))
 
         if c == CMD_ARM:
             force = abs(p[1] - FORCE_MAGIC) < 0.5
@@ -328,10 +337,15 @@ class Autopilot:
         keep = []
         for due, link, msg in self._pending:
             if due <= t:
-                link.send(msg)
+                self._send_reply(link, msg)
             else:
                 keep.append((due, link, msg))
         self._pending = keep
+
+    def _send_reply(self, link: UdpLink, msg) -> None:
+        link.send(msg)
+        if self.record is not None and msg.get_type() == "COMMAND_ACK":
+            self.record.on_ack(time.time(), msg.command, msg.result)
 
     def _send_events(self) -> None:
         while self.cmd.events:

@@ -12,6 +12,7 @@ reply address.
 from __future__ import annotations
 
 import socket
+import struct
 import time
 from collections import Counter
 from pathlib import Path
@@ -57,11 +58,27 @@ def message_name(msg_id: int) -> str:
     return cls.msgname if cls is not None else f"MSG_{msg_id}"
 
 
+# Linux's SO_TIMESTAMPNS (= its SCM_TIMESTAMPNS control message); Python's socket module lacks the name.
+SO_TIMESTAMPNS = 35
+_STAMP_SPACE = socket.CMSG_SPACE(struct.calcsize("qq"))
+
+
+def _kernel_stamp(ancillary) -> float:
+    """Unix time at which the kernel received the datagram; now, if it gave no stamp."""
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
+            sec, nsec = struct.unpack("qq", data[:16])
+            return sec + nsec * 1e-9
+    return time.time()
+
+
 class UdpLink:
     def __init__(self, bind: tuple[str, int], remote: tuple[str, int], sysid: int, compid: int,
                  signing_key: bytes | None = None, link_id: int = 0):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind)
+        # The kernel stamps each datagram on arrival (read back in receive() as `msg.rx_stamp`).
+        self.sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
         self.sock.setblocking(False)
         self.remote = remote
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -125,7 +142,7 @@ class UdpLink:
         out = []
         while True:
             try:
-                data, addr = self.sock.recvfrom(65535)
+                data, anc, _flags, addr = self.sock.recvmsg(65535, _STAMP_SPACE)
             except (BlockingIOError, InterruptedError):
                 return out
             except OSError:
@@ -140,6 +157,9 @@ class UdpLink:
             except mavlink2.MAVError:
                 continue
             good = [m for m in msgs if m.get_type() != "BAD_DATA"]
+            stamp = _kernel_stamp(anc)
+            for m in good:
+                m.rx_stamp = stamp
             if good and self.signing:
                 self.remote = addr
             out.extend(good)

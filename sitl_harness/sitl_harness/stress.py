@@ -11,14 +11,13 @@ mean ± SE, CR annotated).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from .sweep import add_autopilot_args, autopilot_run_args, bootstrap, run_one, run_pool
+from .sweep import autopilot_run_args, bootstrap, flight_parser, run_one, run_pool
 
 LAT = lambda s: ["--target-latency", str(s), "--lidar-latency", str(s)]  # noqa: E731  observation latency, both inputs
 PROFILES = {
@@ -89,16 +88,11 @@ def chart(level: str, table: dict, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sitl_harness.stress", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--companion", required=True)
-    p.add_argument("--out", type=Path, required=True)
+    p = flight_parser("python -m sitl_harness.stress", __doc__)
     p.add_argument("--level", choices=sorted(PROFILES), required=True)
     p.add_argument("--episodes", type=int, default=10, help="episodes 0..N-1 of each setting per profile")
     p.add_argument("--profiles", help="comma-separated subset of the level's profiles")
-    p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--port-base", type=int, default=32000)
-    add_autopilot_args(p)
     a = p.parse_args(argv)
     ap_args = autopilot_run_args(a)
     profiles = PROFILES[a.level]

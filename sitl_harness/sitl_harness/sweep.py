@@ -63,8 +63,19 @@ def reseeded_missions(root: Path, out: Path, seed: int) -> dict[str, Path]:
     return paths
 
 
+def flight_parser(prog: str, doc: str) -> argparse.ArgumentParser:
+    """The options every many-flight command (the sweep, the stress tests) takes: the companion binary,
+    the output folder, runs at a time, and the autopilot (add_autopilot_args)."""
+    p = argparse.ArgumentParser(prog=prog, description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--companion", required=True, help="the companion binary to fly")
+    p.add_argument("--out", type=Path, required=True, help="output folder: one subfolder per run, then the tables")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
+    add_autopilot_args(p)
+    return p
+
+
 def add_autopilot_args(p: argparse.ArgumentParser) -> None:
-    """`--autopilot internal|px4` and `--px4-build`, shared by the sweep and the stress tests."""
+    """`--autopilot internal|px4` and `--px4-build`."""
     p.add_argument("--autopilot", choices=["internal", "px4"], default="internal",
                    help="internal: the emulator; px4: a fresh real PX4 SITL (SIH) per run, in its own network namespace")
     p.add_argument("--px4-build", default=None, metavar="DIR",
@@ -177,19 +188,14 @@ def chart(table: dict, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sitl_harness.sweep", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--companion", required=True)
-    p.add_argument("--out", type=Path, required=True)
+    p = flight_parser("python -m sitl_harness.sweep", __doc__)
     p.add_argument("--id", type=int, default=60, help="ID forest-medium episodes (0..N-1)")
     p.add_argument("--ood", type=int, default=60, help="OOD combined-wall episodes (0..N-1)")
     p.add_argument("--first-episode", type=int, default=0,
                    help="start both splits at this episode (K..K+N-1), e.g. to fly episodes no setting was chosen on")
     p.add_argument("--episode-seed", type=int, default=None,
                    help="fly the missions' scenes from this episode seed instead of theirs (123): scenes no setting was chosen on")
-    p.add_argument("--jobs", type=int, default=2, help="runs at a time (each on its own ports)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
-    add_autopilot_args(p)
     a = p.parse_args(argv)
     a.run_arg = autopilot_run_args(a) + a.run_arg
     root = Path(__file__).resolve().parents[2]

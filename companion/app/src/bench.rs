@@ -69,11 +69,12 @@ pub struct BenchArgs {
     #[arg(long)]
     pub trail_guide: bool,
     /// Plan as `companion run` flies with its default configuration (mission_configs/companion.toml,
-    /// [planning]): every method's clearances widened by `clearance_margin_m` and each plan eased in
-    /// and smoothed before it is executed (`fafp_plan::smoothing::Shaping`), and a plan whose
-    /// executable prefix jumps farther than the vehicle can fly rejected as a failed replan
-    /// (`fafp_plan::safety::feasibility`). Plans are still executed exactly (no collision prevention, no
-    /// tracking error); not the paper's protocol.
+    /// [planning]): every method without its own `[shaping]` gets that shaping (a method file with
+    /// `[shaping]` is always run with it; `companion method --flown` writes one). Its clearances are
+    /// widened by `clearance_margin_m`, each plan eased in and smoothed before it is executed
+    /// (`fafp_plan::smoothing::Shaping`), and a plan whose executable prefix jumps farther than the
+    /// vehicle can fly rejected as a failed replan (`fafp_plan::safety::feasibility`). Plans are still
+    /// executed exactly (no collision prevention, no tracking error); not the paper's protocol.
     #[arg(long)]
     pub as_flown: bool,
     /// Fly each plan's executable prefix through a model of a multicopter behind PX4's position and
@@ -177,8 +178,8 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
         record_plans: a.contacts,
         oracle_futures: a.predictor == registry::ORACLE,
         trail_guide: None,
-        shaping: a.as_flown.then(|| flown.shaping()),
-        reject_infeasible: a.as_flown,
+        shaping: None,
+        reject_infeasible: false,
         tracking: a.tracked.then_some(tracking),
         replan_from_plan_within_m: flown.replan_from_plan_within_m,
     };
@@ -190,14 +191,24 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             let ctx = EpisodeContext::new(scene);
             let predictor = registry::bench_predictor(&a.predictor)?;
             let clock = WallClock::new();
-            let trail_guide = a.trail_guide.then(|| TrailGuide::new(gr.mission.rollout.dt, scene.uav_radius, gr.mission.rollout.track_tolerance));
-            let opts = RolloutOptions { trail_guide, ..opts };
             let mut out = vec![];
             for method in &a.methods {
-                let mut planner = registry::make_planner_with(method, a.noise_scale)?;
-                if a.as_flown {
-                    flown.configure(planner.as_mut(), &gr.mission.replan_setup());
+                let m = registry::method_with(method, a.noise_scale)?;
+                let mut planner = registry::build(&m).with_context(|| format!("method `{method}`"))?;
+                // A method's own [shaping], else with --as-flown companion run's [planning]: as it flies.
+                let shaping = m.shaping.or_else(|| a.as_flown.then(|| flown.flight_shaping()));
+                if let Some(s) = &shaping {
+                    s.configure(planner.as_mut(), &gr.mission.replan_setup());
                 }
+                let trail_guide = (a.trail_guide || shaping.is_some_and(|s| s.trail_guide))
+                    .then(|| TrailGuide::new(gr.mission.rollout.dt, scene.uav_radius, gr.mission.rollout.track_tolerance));
+                let opts = RolloutOptions {
+                    trail_guide,
+                    shaping: shaping.map(|s| s.shaping()),
+                    reject_infeasible: shaping.is_some(),
+                    replan_from_plan_within_m: shaping.map_or(flown.replan_from_plan_within_m, |s| s.replan_from_plan_within_m),
+                    ..opts
+                };
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
                 let contacts = if a.contacts {

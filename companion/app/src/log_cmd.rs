@@ -71,11 +71,12 @@ pub fn run(a: LogArgs) -> Result<()> {
             if let Some(scene) = &scene {
                 run_cmd::scene_defaults(scene, &mut home_enu, &mut mission)?;
             }
-            let cfg = run_cmd::load_config(config.as_ref())?
+            let mut cfg = run_cmd::load_config(config.as_ref())?
                 .apply(Overrides { home_enu, planner, predictor, ..Default::default() })
                 .context("command-line overrides")?;
             let setup = run_cmd::load_setup(mission.as_ref(), &cfg)?;
-            let planning = fafp_runtime::planning_loop::Planning::new(&cfg, setup, registry::make_planner(&cfg.planner)?, registry::make_predictor_named(&cfg.predictor)?);
+            let planner = registry::build(&registry::flown_method(&mut cfg)?)?;
+            let planning = fafp_runtime::planning_loop::Planning::new(&cfg, setup, planner, registry::make_predictor_named(&cfg.predictor)?);
             let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
             let s = fafp_runtime::replay::replay(&cfg, planning, &bytes).with_context(|| format!("replaying {}", file.display()))?;
             if json {

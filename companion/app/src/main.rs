@@ -18,28 +18,11 @@ mod run_cmd;
 #[cfg(feature = "lab")]
 mod scene_cmd;
 
-#[cfg(feature = "lab")]
-mod bench;
-#[cfg(feature = "lab")]
-mod calibrate;
-#[cfg(feature = "lab")]
-mod clock;
-#[cfg(feature = "lab")]
-mod data_cmd;
-#[cfg(feature = "lab")]
-mod paper_report;
-#[cfg(feature = "lab")]
-mod paper_suite;
-#[cfg(feature = "lab")]
-mod plot;
-#[cfg(feature = "lab")]
-mod report;
-#[cfg(feature = "lab")]
-mod target_tracks;
-#[cfg(feature = "lab")]
-mod train_cmd;
-#[cfg(feature = "lab")]
-mod train_predictor_cmd;
+/// The laboratory's modules: only with the feature `lab`.
+macro_rules! lab_modules {
+    ($($m:ident),* $(,)?) => { $(#[cfg(feature = "lab")] mod $m;)* };
+}
+lab_modules!(bench, calibrate, clock, data_cmd, paper_report, paper_suite, plot, report, target_tracks, train_cmd, train_predictor_cmd);
 
 use clap::{Parser, Subcommand};
 

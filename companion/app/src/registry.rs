@@ -19,6 +19,18 @@ pub fn method(name: &str) -> Result<Method> {
     Method::preset(name).ok_or_else(|| anyhow!("unknown method `{name}` (presets: {}; or a method file, *.toml)", Method::preset_names().join(", ")))
 }
 
+/// The whole method `companion run` flies with `cfg`: its `planner` (preset or file) with the plan
+/// shaping of the method file's `[shaping]`, taken into `cfg.planning` (refused when the config sets
+/// shaping keys too), or else of `cfg.planning`.
+pub fn flown_method(cfg: &mut fafp_runtime::config::CompanionConfig) -> Result<Method> {
+    let mut m = method(&cfg.planner)?;
+    if let Some(s) = m.shaping {
+        cfg.planning.take_method_shaping(s).with_context(|| format!("planner {}", cfg.planner))?;
+    }
+    m.shaping = Some(cfg.planning.flight_shaping());
+    Ok(m)
+}
+
 /// The geometry and clearance a method's safety layer enforces (for `bench --contacts`).
 pub fn safety_model(name: &str) -> (Geometry, f32) {
     method(name).map(|m| m.safety_model()).unwrap_or((Geometry::default(), RsepssConfig::default().d_safe))
@@ -32,11 +44,16 @@ pub fn make_planner(name: &str) -> Result<Box<dyn Planner>> {
 /// [`make_planner`], a flow method sampling at initial-noise temperature `noise_scale` instead of
 /// its own (`bench --noise-scale`, the DAgger driver; other planners ignore it).
 pub fn make_planner_with(name: &str, noise_scale: Option<f32>) -> Result<Box<dyn Planner>> {
-    let mut m = method(name)?;
-    if let Some(s) = noise_scale {
-        m = m.with_noise_scale(s);
-    }
-    build(&m).with_context(|| format!("method `{name}`"))
+    build(&method_with(name, noise_scale)?).with_context(|| format!("method `{name}`"))
+}
+
+/// [`method`], a flow method sampling at `noise_scale` when given.
+pub fn method_with(name: &str, noise_scale: Option<f32>) -> Result<Method> {
+    let m = method(name)?;
+    Ok(match noise_scale {
+        Some(s) => m.with_noise_scale(s),
+        None => m,
+    })
 }
 
 /// The planner a method describes (flow networks' weights from $FAFP_WEIGHTS or weights/, loaded

@@ -164,7 +164,7 @@ pub fn run(mut a: RunArgs) -> Result<()> {
         a.log = Some(out.join("flight.mcap").to_string_lossy().into_owned());
     }
     let base = load_config(a.config.as_ref())?;
-    let cfg = base
+    let mut cfg = base
         .apply(Overrides {
             mavlink_url: a.mavlink,
             zenoh_mode: a.zenoh_mode,
@@ -179,7 +179,7 @@ pub fn run(mut a: RunArgs) -> Result<()> {
         })
         .context("command-line overrides")?;
     let setup = load_setup(a.mission.as_ref(), &cfg)?;
-    let planner = registry::make_planner(&cfg.planner)?;
+    let planner = registry::build(&registry::flown_method(&mut cfg)?).with_context(|| format!("planner {}", cfg.planner))?;
     let predictor = registry::make_predictor_named(&cfg.predictor)?;
     eprintln!("companion run: planner {}, predictor {}, mavlink {}, zenoh {} listen {:?} connect {:?}, prefix {}, home_enu {:?}, log {}",
         cfg.planner, cfg.predictor, cfg.mavlink.url, cfg.zenoh.mode, cfg.zenoh.listen, cfg.zenoh.connect, cfg.zenoh.prefix, cfg.home_enu,

@@ -1,10 +1,10 @@
-//! `companion monitor` against a running `companion run` (fake PX4 peer, inputs from this process):
+//! `companion monitor` against a running `companion run` (harness's PX4 emulator, inputs from this process):
 //! `--json --duration` prints one JSON object per refresh with the status, setpoint and plan it
 //! received; `--once` prints the panel and exits 0; with nothing to connect to it exits 1.
 //! Loopback only, ~10 s.
 mod common;
 use common::*;
-use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::Emulator;
 use serde_json::Value;
 use std::process::Command;
 
@@ -12,7 +12,7 @@ use std::process::Command;
 fn monitor_shows_status_plan_and_setpoint() {
     let (mav, zport) = (free_udp(), free_tcp());
     let mut child = KillOnDrop(Some(spawn_companion(mav, &args(&["--zenoh-listen", &format!("tcp/127.0.0.1:{zport}"), "--prefix", "test/mon"]))));
-    let ap = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let ap = Emulator::start(mav).unwrap();
     let z = peer_session(zport);
     let inputs = std::thread::spawn(move || {
         let n = publish_for(&z, "test/mon", 7.0);

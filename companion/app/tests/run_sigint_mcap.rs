@@ -1,9 +1,9 @@
 //! `companion run` as a child process: a Zenoh publisher in this (other) process sends tracks and
-//! clouds, the fake PX4 peer answers on MAVLink; after SIGINT the MCAP log is complete and its
+//! clouds, the harness's PX4 emulator answers on MAVLink; after SIGINT the MCAP log is complete and its
 //! per-channel counts match what was sent and received. Loopback only, ~10 s.
 mod common;
 use common::*;
-use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::Emulator;
 use fafp_runtime::log_summary::summarize;
 use std::process::Command;
 use std::time::Duration;
@@ -18,7 +18,7 @@ fn sigint_finalises_log_with_matching_counts() {
         mav,
         &args(&["--zenoh-listen", &format!("tcp/127.0.0.1:{zport}"), "--prefix", "test/run", "--home-enu", "-2,0,0", "--log", log.to_str().unwrap()]),
     )));
-    let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let peer = Emulator::start(mav).unwrap();
     let z = peer_session(zport);
     // Count what the companion publishes back (plans, status).
     let plans = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -34,7 +34,7 @@ fn sigint_finalises_log_with_matching_counts() {
     let status = wait_exit(child.get(), Duration::from_secs(10));
     assert!(status.success(), "exit status {status:?}");
     std::thread::sleep(Duration::from_millis(100));
-    let rec = peer.stop();
+    let rec = peer.stop().unwrap();
 
     let s = summarize(&std::fs::read(&log).unwrap()).unwrap();
     eprintln!("{s}");
@@ -45,7 +45,8 @@ fn sigint_finalises_log_with_matching_counts() {
     assert_eq!(n("/setpoint"), rec.setpoints.len() as u64, "every setpoint the peer received is logged");
     assert!(n("/plan") >= 3 && n("/plan") >= plans.load(std::sync::atomic::Ordering::Relaxed), "plans {} / seen {}", n("/plan"), plans.load(std::sync::atomic::Ordering::Relaxed));
     assert!(n("/status") >= 8);
-    assert!(n("/vehicle/local_position_ned") > 100 && n("/vehicle/heartbeat") > 10);
+    // PX4's onboard-link rates: LOCAL_POSITION_NED at 30 Hz, HEARTBEAT at 1 Hz, over ~6 s.
+    assert!(n("/vehicle/local_position_ned") > 100 && n("/vehicle/heartbeat") >= 4, "{s}");
     assert!(n("/events") >= 5, "phase transitions and commands");
     assert!(rec.offboard_since.is_some());
     // home offset applied: the first hold setpoint is the vehicle's NED origin

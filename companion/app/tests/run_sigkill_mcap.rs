@@ -1,10 +1,10 @@
-//! Crash-safe flight log: `companion run` (fake PX4 peer on MAVLink, inputs from this process over
+//! Crash-safe flight log: `companion run` (harness's PX4 emulator on MAVLink, inputs from this process over
 //! Zenoh) is SIGKILLed mid-flight; the MCAP left on disk has no summary/footer but a streaming
 //! reader recovers every message up to the last chunk flush, which is at most `log.flush_s`
 //! (0.5 s) + scheduling slack before the kill (the requirement: ≤ 1 s lost). Loopback only, ~8 s.
 mod common;
 use common::*;
-use fafp_test_autopilot::{FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::Emulator;
 use fafp_runtime::log_summary::summarize;
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -19,7 +19,7 @@ fn sigkill_leaves_a_log_readable_up_to_the_last_flush() {
         mav,
         &args(&["--zenoh-listen", &format!("tcp/127.0.0.1:{zport}"), "--prefix", "test/kill", "--log", log.to_str().unwrap()]),
     )));
-    let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let peer = Emulator::start(mav).unwrap();
     let z = peer_session(zport);
     // Several seconds of flight with inputs at 10 Hz, then SIGKILL while they still flow, at a
     // varying phase of the 0.5 s flush cycle (the worst case is just before a flush).

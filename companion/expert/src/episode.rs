@@ -16,6 +16,7 @@ use fafp_bench::perception::Sensor;
 use fafp_bench::rollout::{continue_plan, execute_prefix, target_history_world, Clock, EpisodeContext};
 use fafp_plan::observe::{observe, sensor_heading, predict_and_plan, Observation};
 use fafp_types::planner::Planner;
+use fafp_types::protocol::ReplanSetup;
 use fafp_types::vehicle::UavState;
 use fafp_types::predictor::Predictor;
 use fafp_types::Vec3;
@@ -164,6 +165,18 @@ fn start_state(ctx: &EpisodeContext) -> (UavState, f32) {
     (UavState { position: Vec3::from(s.position), velocity: Vec3::from(s.velocity), acceleration: Vec3::zeros() }, s.yaw)
 }
 
+/// What replan `replan` observes, as `run_episode` observes it: the target's history up to now, the
+/// sensor looking where the vehicle is heading, the ego frame. Returns (the target's sample index
+/// now, the observation).
+fn observe_replan(ctx: &EpisodeContext, setup: &ReplanSetup, sensor: &mut Sensor, uav: &UavState, yaw: f32, fallback: &[Vec3], replan: usize) -> (usize, Observation) {
+    let r = &setup.rollout;
+    let t = (replan * r.k_exec) as f32 * r.dt;
+    let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
+    let look = sensor_heading(&uav.position, fallback, r.k_exec, r.dt, &history_world, yaw);
+    let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
+    (i_now, observe(setup, uav, yaw, &history_world, cloud))
+}
+
 /// All records of one scene for one expert planner. `scene_id` names the scene in the records.
 pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, kind: PlannerKind, cfg: &ExpertConfig, clock: &dyn Clock) -> Vec<ExpertRecord> {
     let setup = mission.replan_setup();
@@ -174,11 +187,7 @@ pub fn expert_episode(ctx: &EpisodeContext, mission: &Mission, scene_id: &str, k
     let mut sensor = Sensor::new(mission);
     let mut out = Vec::with_capacity(r.max_replans);
     for replan in 0..r.max_replans {
-        let t = (replan * r.k_exec) as f32 * r.dt;
-        let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
-        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
-        let obs = observe(&setup, &uav, yaw, &history_world, cloud);
+        let (i_now, obs) = observe_replan(ctx, &setup, &mut sensor, &uav, yaw, &fallback, replan);
         yaw = obs.frame.yaw;
         let (rec, plan) = label_state(ctx, mission, scene_id, kind, planner.as_mut(), cfg, clock, replan, &uav, &obs, i_now);
         out.push(rec);
@@ -203,11 +212,7 @@ pub fn drive(ctx: &EpisodeContext, mission: &Mission, driver: &mut dyn Planner, 
     let mut fallback: Vec<Vec3> = vec![];
     let mut sensor = Sensor::new(mission);
     for replan in 0..r.max_replans {
-        let t = (replan * r.k_exec) as f32 * r.dt;
-        let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
-        let look = sensor_heading(&uav.position, &fallback, r.k_exec, r.dt, &history_world, yaw);
-        let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
-        let obs = observe(&setup, &uav, yaw, &history_world, cloud);
+        let (i_now, obs) = observe_replan(ctx, &setup, &mut sensor, &uav, yaw, &fallback, replan);
         yaw = obs.frame.yaw;
         on_state(replan, &uav, &obs, i_now);
         let world = match predict_and_plan(&setup, &obs, driver, predictor, replan, 0.0) {
@@ -262,12 +267,18 @@ mod tests {
     use fafp_bench::rollout::FrozenClock;
     use fafp_bench::scene::generate_episode;
 
-    #[test]
-    fn records_match_the_protocol_and_are_deterministic() {
+    /// The minimal one-episode mission with `max_replans`, and its episode 0.
+    fn unit_episode(max_replans: usize) -> (Mission, fafp_bench::scene::Scene) {
         let text = fafp_bench::mission::MINIMAL.replace("name = \"t\"", "name = \"expert_unit\"\nepisodes = 1");
         let mut m = Mission::from_toml(&text).unwrap();
-        m.rollout.max_replans = 3;
+        m.rollout.max_replans = max_replans;
         let scene = generate_episode(&m, 0).unwrap();
+        (m, scene)
+    }
+
+    #[test]
+    fn records_match_the_protocol_and_are_deterministic() {
+        let (m, scene) = unit_episode(3);
         let ctx = EpisodeContext::new(&scene);
         let cfg = ExpertConfig::default();
         let a = expert_episode(&ctx, &m, "s0", PlannerKind::RrtConnect, &cfg, &FrozenClock);
@@ -292,10 +303,7 @@ mod tests {
 
     #[test]
     fn driven_records_follow_the_driver_and_label_every_state() {
-        let text = fafp_bench::mission::MINIMAL.replace("name = \"t\"", "name = \"expert_unit\"\nepisodes = 1");
-        let mut m = Mission::from_toml(&text).unwrap();
-        m.rollout.max_replans = 4;
-        let scene = generate_episode(&m, 0).unwrap();
+        let (m, scene) = unit_episode(4);
         let ctx = EpisodeContext::new(&scene);
         let cfg = ExpertConfig::default();
         let kinds = [PlannerKind::RrtConnect, PlannerKind::RrtStar];

@@ -519,18 +519,7 @@ impl FastNet {
             b.so.fwd(t, &s.att, &mut s.h, true);
 
             b.ln2.fwd(t, &s.h, &mut s.x);
-            b.xa.q.fwd(t, &s.x, &mut s.qkv, false);
-            let (k, v) = (&kv[..], &kv[d..]);
-            let n = self.n_cond;
-            self.attend(
-                t,
-                n,
-                (&s.qkv, d),
-                (k, 2 * d),
-                (v, 2 * d),
-                &mut s.s,
-                &mut s.att,
-            );
+            self.cross_attend(t, self.n_cond, &b.xa, kv, s);
             b.xa.o.fwd(t, &s.att, &mut s.h, true);
 
             b.ln3.fwd(t, &s.h, &mut s.x);
@@ -538,17 +527,7 @@ impl FastNet {
         }
         if let (Some(a), Some((kv, na, scale))) = (&self.adapter, &cond.adapter) {
             a.ln_h.fwd(t, &s.h, &mut s.x);
-            a.xa.q.fwd(t, &s.x, &mut s.qkv, false);
-            let (k, v) = (&kv[..], &kv[d..]);
-            self.attend(
-                t,
-                *na,
-                (&s.qkv, d),
-                (k, 2 * d),
-                (v, 2 * d),
-                &mut s.s,
-                &mut s.att,
-            );
+            self.cross_attend(t, *na, &a.xa, kv, s);
             a.xa.o.fwd(t, &s.att, &mut s.r, false);
             let hid = &mut s.f[..t * a.down.o];
             a.down.fwd(t, &s.r, hid, false);
@@ -574,6 +553,15 @@ impl FastNet {
     /// Multi-head attention core: `o[t, d] = concat_h softmax(q_h k_hᵀ / √dh) v_h` for queries
     /// `q[t]` and `n` keys/values, each given as (buffer, row stride) with heads as column slices.
     #[allow(clippy::too_many_arguments)]
+    /// Cross-attention of the `t` normalised rows in `s.x` over `n` conditioning tokens whose keys and
+    /// values `kv` holds interleaved (row stride 2·d): the query projection, then attention into `s.att`
+    /// (the caller applies the output projection where its result goes).
+    fn cross_attend(&self, t: usize, n: usize, xa: &Cross, kv: &[f32], s: &mut FastScratch) {
+        let d = self.d;
+        xa.q.fwd(t, &s.x, &mut s.qkv, false);
+        self.attend(t, n, (&s.qkv, d), (&kv[..], 2 * d), (&kv[d..], 2 * d), &mut s.s, &mut s.att);
+    }
+
     fn attend(
         &self,
         t: usize,

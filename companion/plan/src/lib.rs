@@ -12,7 +12,8 @@
 //! | [`safety`] | ego-frame obstacle points | fitted obstacle models, clearances, the prefix flyability check |
 //! | [`method`] | a preset name or a method file | the typed [`method::Method`] a benchmark row and a flight both run |
 //! | [`planners`] | the planner input | Future-MPC, direct-chase, follow-prior |
-//! | [`smoothing`] | a plan + the obstacle model | the clearance-preserving shaping `companion run` flies |
+//! | [`smoothing`] | a plan + the obstacle model | the clearance-preserving smoothing and easing of a plan |
+//! | [`flight_shaping`] | a method's `[shaping]` or the flight config's `[planning]` | everything flight does to a method's plans (margin, smoothing, easing, trail guide), as data the benchmark runs too |
 //! | [`trail_guide`] | the target's trail + obstacle points | the trail sample to follow while the target is hidden |
 //! | [`execution`] | a plan | how a stream samples it; where the next replan starts |
 //!
@@ -20,6 +21,7 @@
 //! plug in here; the benchmark (fafp-bench) and the flight runtime (fafp-runtime) both call [`observe`].
 
 pub mod execution;
+pub mod flight_shaping;
 pub mod flow;
 pub mod follow_prior;
 pub mod local_points;

@@ -12,7 +12,13 @@
 //! [safety]                  # flow only; absent = none
 //! kind = "embedded"         # none | embedded | post-hoc | safeflow | safeflowmatcher
 //! segments = true           # RSEPSS settings (embedded, post-hoc); unnamed ones are the paper's
+//! [shaping]                 # any planner; absent = plans executed as sampled (the paper's protocol)
+//! clearance_margin_m = 0.2  # what flight does to each plan, every field given: flight_shaping.rs
 //! ```
+//!
+//! `companion run` flies a method with its `[shaping]`, or with its config's `[planning]` when the
+//! method has none; `companion method --flown` prints that whole method, and the benchmark runs it.
+use crate::flight_shaping::FlightShaping;
 use crate::flow::rsepss::RsepssConfig;
 use crate::flow::sampler::{CbfConfig, Safety, SamplerConfig, NOISE_SCALE};
 use crate::safety::clearance::Geometry;
@@ -63,6 +69,9 @@ pub struct Method {
     pub geometry: Option<Geometry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub safety: Option<Safety>,
+    /// What is done to each plan before it is flown; `None`: executed as sampled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shaping: Option<FlightShaping>,
 }
 
 /// The flow methods that differ from `flow-adapter` only in their safety layer (the paper's
@@ -123,12 +132,12 @@ fn presets() -> Vec<(String, Method)> {
 impl Method {
     /// A hand-designed planner of [`crate::planners`].
     pub fn plain(planner: &str) -> Method {
-        Method { planner: planner.to_string(), network: None, steps: None, noise_scale: None, geometry: None, safety: None }
+        Method { planner: planner.to_string(), network: None, steps: None, noise_scale: None, geometry: None, safety: None, shaping: None }
     }
 
     /// A flow network sampled with `sampler`.
     pub fn flow(network: Network, sampler: SamplerConfig) -> Method {
-        Method { planner: FLOW.to_string(), network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety) }
+        Method { planner: FLOW.to_string(), network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety), shaping: None }
     }
 
     /// Every preset name, in the order `companion method` lists them.
@@ -165,6 +174,9 @@ impl Method {
 
     /// Refuse settings that do not apply or are out of range, naming the field.
     pub fn validate(&self) -> Result<(), String> {
+        if let Some(s) = &self.shaping {
+            s.validate().map_err(|(f, e)| format!("`shaping.{f}` {e}"))?;
+        }
         if self.planner != FLOW {
             if !crate::planners::NAMES.contains(&self.planner.as_str()) {
                 return Err(format!("`planner` must be `{FLOW}` or one of {}, got `{}`", crate::planners::NAMES.join(", "), self.planner));
@@ -268,6 +280,16 @@ mod tests {
         assert_eq!(file, Method::preset("ours").unwrap());
     }
 
+    const FLOWN: &str = "[shaping]\nclearance_margin_m = 0.2\nrepair_max_step = false\nreplan_from_plan_within_m = 1.0\nsmooth_iterations = 250\nsmooth_max_shift_m = 0.8\nease_in_steps = 0\ntrail_guide = false\n";
+
+    #[test]
+    fn a_method_with_shaping_round_trips() {
+        let m = Method { shaping: Some(FlightShaping::default()), ..Method::preset("ours").unwrap() };
+        assert_eq!(Method::from_toml(&m.to_toml()).unwrap(), m);
+        let mpc = Method::from_toml(&format!("planner = \"future-mpc\"\n{FLOWN}")).unwrap();
+        assert_eq!(mpc.shaping, Some(FlightShaping::default()));
+    }
+
     #[test]
     fn a_method_file_is_strict_and_names_the_field() {
         let ok = "planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nsegments = true\n";
@@ -283,6 +305,9 @@ mod tests {
             ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nd_saef = 0.5\n", "d_saef"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"magic\"\n", "magic"),
             ("planner = \"teleport\"\n", "teleport"),
+            ("planner = \"future-mpc\"\n[shaping]\nclearance_margin_m = 0.2\n", "missing field"),
+            (format!("planner = \"future-mpc\"\n{}", FLOWN.replace("ease_in_steps = 0", "ease_in_steps = 40")).as_str(), "shaping.ease_in_steps"),
+            (format!("planner = \"future-mpc\"\n{}", FLOWN.replace("trail_guide = false", "trail_guide = false\nsmoth = 1")).as_str(), "smoth"),
         ] {
             let e = Method::from_toml(text).unwrap_err();
             assert!(e.contains(needle), "{text:?}: {e}");

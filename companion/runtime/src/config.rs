@@ -2,6 +2,7 @@
 //! rejected, explicit defaults, validation that names the field. CLI flags override single fields
 //! (see [`Overrides`]). Every field is documented here and in the shipped file.
 use crate::error::{field_err, Result, RuntimeError};
+use fafp_plan::flight_shaping::FlightShaping;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -508,20 +509,21 @@ fn d_link_loss() -> f64 { 1.0 }
 fn d_reconnect_init() -> u64 { 250 }
 fn d_reconnect_max() -> u64 { 500 }
 fn d_min_period() -> f64 { 0.2 }
-fn d_clearance_margin() -> f32 { 0.2 }
-fn d_replan_from_plan() -> f32 { 1.0 }
-fn d_smooth_iterations() -> usize { 250 }
+// The plan shaping's defaults are FlightShaping's (one definition for flight and for method files).
+fn d_clearance_margin() -> f32 { FlightShaping::default().clearance_margin_m }
+fn d_replan_from_plan() -> f32 { FlightShaping::default().replan_from_plan_within_m }
+fn d_smooth_iterations() -> usize { FlightShaping::default().smooth_iterations }
 fn d_yaw_mode() -> YawMode { YawMode::Travel }
 fn d_lead() -> f64 { 0.1 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
-fn d_smooth_max_shift() -> f32 { 0.8 }
-fn d_ease_in_steps() -> usize { 0 }
+fn d_smooth_max_shift() -> f32 { FlightShaping::default().smooth_max_shift_m }
+fn d_ease_in_steps() -> usize { FlightShaping::default().ease_in_steps }
 fn d_flight_max_speed() -> f32 { 4.0 }
 fn d_flight_max_accel() -> f32 { 5.0 }
 fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
 fn d_flight_altitude() -> f32 { 2.5 }
-fn d_trail_guide() -> bool { false }
+fn d_trail_guide() -> bool { FlightShaping::default().trail_guide }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }
@@ -554,27 +556,32 @@ macro_rules! empty_default {
 empty_default!(MavlinkCfg, ZenohCfg, AccessControlCfg, TlsCfg, OffboardCfg, PlanningCfg, InputsCfg, SetpointCfg, CollisionPreventionCfg, MonitorCfg, LogCfg);
 
 impl PlanningCfg {
-    /// What `companion run` sets on its planner, and `companion bench --as-flown` on every method:
-    /// the clearance margin and, with `repair_max_step`, the repair's step bound.
-    pub fn configure(&self, planner: &mut dyn fafp_types::planner::Planner, setup: &fafp_types::protocol::ReplanSetup) {
-        planner.set_clearance_margin(self.clearance_margin_m);
-        if self.repair_max_step {
-            planner.set_max_step(fafp_plan::safety::feasibility::max_step(setup.max_speed, setup.rollout.dt));
+    /// The plan shaping these settings fly (what `companion bench --as-flown` gives every method).
+    pub fn flight_shaping(&self) -> FlightShaping {
+        FlightShaping {
+            clearance_margin_m: self.clearance_margin_m,
+            repair_max_step: self.repair_max_step,
+            replan_from_plan_within_m: self.replan_from_plan_within_m,
+            smooth_iterations: self.smooth_iterations,
+            smooth_max_shift_m: self.smooth_max_shift_m,
+            ease_in_steps: self.ease_in_steps,
+            trail_guide: self.trail_guide,
         }
     }
 
-    /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
-    /// RSEPSS d_safe + `clearance_margin_m`.
-    pub fn shaping(&self) -> fafp_plan::smoothing::Shaping {
-        fafp_plan::smoothing::Shaping {
-            ease_in_steps: self.ease_in_steps,
-            smooth: fafp_plan::smoothing::SmoothConfig {
-                iterations: self.smooth_iterations,
-                max_shift: self.smooth_max_shift_m,
-                min_clearance: fafp_plan::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
-                ..Default::default()
-            },
+    /// Fly the shaping of a method file instead. Refused when this config sets any shaping key
+    /// away from its default too: one place says what flies.
+    pub fn take_method_shaping(&mut self, s: FlightShaping) -> Result<()> {
+        let own = self.flight_shaping();
+        if own != FlightShaping::default() && own != s {
+            return Err(field_err(
+                "planning",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide) too: keep one",
+            ));
         }
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, ..self.clone() };
+        Ok(())
     }
 }
 
@@ -680,8 +687,7 @@ impl CompanionConfig {
         nonneg("offboard.stop_hold_s", self.offboard.stop_hold_s)?;
         nonneg("planning.period_s", self.planning.period_s)?;
         nonneg("planning.min_period_s", self.planning.min_period_s)?;
-        nonneg("planning.clearance_margin_m", self.planning.clearance_margin_m as f64)?;
-        nonneg("planning.replan_from_plan_within_m", self.planning.replan_from_plan_within_m as f64)?;
+        self.planning.flight_shaping().validate().map_err(|(f, e)| field_err(&format!("planning.{f}"), e))?;
         if !(self.setpoint.yaw_lookahead_s > 0.0 && self.setpoint.yaw_lookahead_s <= 10.0) {
             return Err(field_err("setpoint.yaw_lookahead_s", "must be in (0, 10] s"));
         }
@@ -690,13 +696,6 @@ impl CompanionConfig {
         }
         if !(0.0..=5.0).contains(&self.setpoint.drag_feedforward_per_s) {
             return Err(field_err("setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"));
-        }
-        nonneg("planning.smooth_max_shift_m", self.planning.smooth_max_shift_m as f64)?;
-        if self.planning.ease_in_steps > 16 {
-            return Err(field_err("planning.ease_in_steps", "must be <= 16 (3.2 s)"));
-        }
-        if self.planning.smooth_iterations > 1000 {
-            return Err(field_err("planning.smooth_iterations", "must be <= 1000"));
         }
         let cp = &self.collision_prevention;
         nonneg("collision_prevention.min_clearance_m", cp.min_clearance_m as f64)?;

@@ -47,14 +47,14 @@ impl Planning {
     pub fn new(cfg: &CompanionConfig, setup: ReplanSetup, mut planner: Box<dyn Planner>, predictor: Box<dyn Predictor>) -> Self {
         let r = &setup.rollout;
         let period_s = if cfg.planning.period_s > 0.0 { cfg.planning.period_s } else { r.k_exec as f64 * r.dt as f64 };
-        cfg.planning.configure(planner.as_mut(), &setup);
+        cfg.planning.flight_shaping().configure(planner.as_mut(), &setup);
         let trail_guide = cfg.planning.trail_guide.then(|| TrailGuide::new(r.dt, setup.radius, r.track_tolerance));
         let clamp = crate::streamer::clamp_limits(&cfg.setpoint, &setup);
         Planning {
             period_s,
             min_period_s: cfg.planning.min_period_s,
             replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
-            shaping: cfg.planning.shaping(),
+            shaping: cfg.planning.flight_shaping().shaping(),
             trail_guide,
             fence: (clamp.box_min, clamp.box_max),
             setup,

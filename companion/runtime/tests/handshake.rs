@@ -1,11 +1,12 @@
-//! Loopback integration: the companion in-process against the fake PX4 peer and a Zenoh publisher
-//! session. Proves the offboard handshake order, planning from Zenoh inputs, bad inputs counted
-//! while streaming continues, and hold when the inputs go stale.
+//! Loopback integration: the companion in-process against the harness's PX4 emulator and a Zenoh
+//! publisher session. Proves the offboard handshake order (PX4's OFFBOARD entry rule, 1 s of setpoint
+//! stream, met on the first request; the retry after a refusal is offboard.rs's unit test), planning
+//! from Zenoh inputs, bad inputs counted while streaming continues, and hold when the inputs go stale.
 mod common;
 
 use common::{free_ports, input_session, loopback_config, setup, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
-use fafp_test_autopilot::{intervals, FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{intervals, Emulator, ACCEPTED, CMD_ARM, CMD_SET_MODE, TEMPORARILY_REJECTED};
 use fafp_runtime::Companion;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
@@ -24,7 +25,7 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
     let planner = fafp_plan::planners::make(&cfg.planner).unwrap();
     let predictor = Box::new(fafp_plan::predictor::ConstantVelocityPredictor::default());
     let comp = Companion::start(cfg, m, planner, predictor).unwrap();
-    let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let peer = Emulator::start(mav).unwrap();
 
     let z = input_session(zport);
 
@@ -78,26 +79,30 @@ fn handshake_follow_bad_inputs_then_stale_hold() {
     assert!(st["counters"]["replans"].as_u64().unwrap() >= 2, "{st:#}");
 
     // Inputs stop: within target_stale_s (+ margin) the setpoints stop changing.
-    let stop_pub = peer.snapshot().setpoints.last().unwrap().t;
+    let stop_pub = unix();
     std::thread::sleep(Duration::from_millis(2500));
     let st = comp.status();
     assert!(st["hold_reason"] == "lidar_stale" || st["hold_reason"] == "target_stale", "{st:#}");
     comp.request_stop();
     let summary = comp.join().unwrap();
-    let rec = peer.stop();
+    let rec = peer.stop().unwrap();
 
     // --- handshake order, as seen by the autopilot ---
     let first_sp = rec.setpoints[0].t;
-    let arm = rec.commands.iter().find(|c| c.1 == 400).expect("arm sent").0;
-    let modes: Vec<f64> = rec.commands.iter().filter(|c| c.1 == 176).map(|c| c.0).collect();
+    let arm = rec.commands.iter().find(|c| c.1 == CMD_ARM).expect("arm sent").0;
+    let modes: Vec<f64> = rec.commands.iter().filter(|c| c.1 == CMD_SET_MODE).map(|c| c.0).collect();
     assert!(arm - first_sp >= 1.0, "setpoints streamed ≥ 1 s before arming ({first_sp} → {arm})");
-    assert!(modes.len() >= 2, "first mode request rejected (2nd ACK), so a retry follows: {modes:?}");
-    assert!(modes[0] > arm && modes[0] - first_sp >= 1.0);
+    assert!(!modes.is_empty() && modes[0] > arm && modes[0] - first_sp >= 1.0, "{modes:?}");
+    // PX4 answers a mode request twice: ACCEPTED (received), then the commander's real result; the
+    // real one refuses OFFBOARD before 1 s of stream. The first request meets the rule.
+    let mode_acks: Vec<u8> = rec.acks.iter().filter(|a| a.1 == CMD_SET_MODE).map(|a| a.2).collect();
+    assert_eq!(mode_acks[..2], [ACCEPTED, ACCEPTED], "{:?}", rec.acks);
+    assert!(!mode_acks.contains(&TEMPORARILY_REJECTED), "{:?}", rec.acks);
     let offboard = rec.offboard_since.expect("offboard reached");
-    assert!(offboard > modes[1], "OFFBOARD only after the retried request");
-    assert!(rec.setpoints.iter().all(|s| s.frame_local_ned && s.type_mask == 0x0800));
-    assert!(rec.companion_heartbeats.iter().all(|h| h.1 == 18 && h.2 == 191), "MAV_TYPE_ONBOARD_CONTROLLER, comp 191");
-    assert!(rec.companion_heartbeats.len() >= 3);
+    assert!(offboard > modes[0], "OFFBOARD only after the request");
+    assert!(rec.setpoints.iter().all(|s| s.frame_local_ned() && s.type_mask == 0x0800));
+    assert!(rec.heartbeats.iter().all(|h| h.1 == 18 && h.2 == 191), "MAV_TYPE_ONBOARD_CONTROLLER, comp 191");
+    assert!(rec.heartbeats.len() >= 3);
     // followed the plan: moved toward the target (+x in ENU = +y in NED) with a velocity feed-forward
     assert!(rec.setpoints.iter().any(|s| s.vel[1] > 0.3), "plan velocity feed-forward seen");
     // streaming never paused for long, bad inputs included

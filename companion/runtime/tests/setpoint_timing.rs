@@ -1,14 +1,16 @@
-//! Setpoint timing at the receiving peer with the planner replanning back to back (Future-MPC,
+//! Setpoint timing at the receiving autopilot (the harness's PX4 emulator; the kernel's receive
+//! stamps) with the planner replanning back to back (Future-MPC,
 //! period 0.05 s so it never idles). The CI-sized check flies 10 s of following with bounds that
 //! hold on a busy machine (20 Hz kept: median interval within 1 ms, no gap ≥ 2 periods); the 60 s
 //! measurement behind docs/BENCHMARKS.md "Setpoint timing" (p99 ≤ 2 ms) is ignored by default, run it
 //! with `cargo test --release -p fafp-runtime --test setpoint_timing -- --ignored --nocapture`
-//! (`FAFP_TIMING_S` changes its duration).
+//! (`FAFP_TIMING_S` changes its duration, `FAFP_TIMING_PRIORITY` the streamer's SCHED_FIFO priority,
+//! 0 = normal scheduling).
 mod common;
 
 use common::{free_ports, input_session, loopback_config, setup, unix};
 use fafp_runtime::codec::cloud::encode_cloud;
-use fafp_test_autopilot::{intervals, jitter_ms, FakeAutopilot, FakeOptions};
+use fafp_test_autopilot::{intervals, jitter_ms, Emulator};
 use fafp_runtime::Companion;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
@@ -35,16 +37,19 @@ struct Timing {
     max: f64,
 }
 
-/// Fly `secs` s of following against the fake autopilot and measure the setpoint intervals.
+/// Fly `secs` s of following against the emulator and measure the setpoint intervals.
 fn measure(secs: f64) -> Timing {
     let (mav, zport) = free_ports();
     let mut cfg = loopback_config(mav, zport, "timing", "future-mpc");
     cfg.planning.period_s = 0.05;
     cfg.offboard.stop_hold_s = 0.0;
+    if let Some(p) = std::env::var("FAFP_TIMING_PRIORITY").ok().and_then(|s| s.parse().ok()) {
+        cfg.setpoint.realtime_priority = p;
+    }
     let m = setup();
     let planner = fafp_plan::planners::make(&cfg.planner).unwrap();
     let comp = Companion::start(cfg, m, planner, Box::new(fafp_plan::predictor::ConstantVelocityPredictor::default())).unwrap();
-    let peer = FakeAutopilot::start(FakeOptions::new(mav)).unwrap();
+    let peer = Emulator::start(mav).unwrap();
     let z = input_session(zport);
     // A ring of pillar points around the UAV so the MPC has obstacles to work on.
     let ring: Vec<[f32; 3]> = (0..400).map(|i| {
@@ -61,16 +66,17 @@ fn measure(secs: f64) -> Timing {
         z.put("timing/lidar/points", encode_cloud(now, [0.0, 0.0, 2.5], [1.0, 0.0, 0.0, 0.0], &ring)).wait().unwrap();
         k += 1;
         if measure_from.is_none() && comp.status()["phase"] == "follow" {
-            measure_from = Some(peer.snapshot().setpoints.len());
+            measure_from = Some(unix());
         }
         std::thread::sleep(Duration::from_millis(100));
     }
     let st = comp.status();
     comp.request_stop();
     comp.join().unwrap();
-    let rec = peer.stop();
+    let rec = peer.stop().unwrap();
     let from = measure_from.expect("reached follow");
-    let sp = &rec.setpoints[from..];
+    let sp: Vec<_> = rec.setpoints.iter().copied().filter(|s| s.t >= from).collect();
+    let sp = &sp[..];
     let span = sp.last().unwrap().t - sp[0].t;
     let iv = intervals(sp);
     let (p50, p99, max) = jitter_ms(&iv, 0.05);

@@ -1,212 +1,151 @@
-//! # fafp-test-autopilot — a minimal PX4-like MAVLink peer for the Rust tests (not a simulator, not
-//! part of any library's API; the PX4 emulator users fly against is `sitl_harness`'s): it sends to the
-//! companion's `udpin` port like PX4 does, heartbeats with PX4 custom modes, streams
-//! LOCAL_POSITION_NED of a point-mass that moves toward the setpoint while armed in OFFBOARD, and
-//! answers ARM and DO_SET_MODE. Like PX4 it answers a mode request twice (ACCEPTED, then the real
-//! result) and can reject the first request (`reject_first_mode`). It records what it received.
-use mavlink::dialects::common::{self as c, MavMessage};
-use mavlink::{Connectable, MavConnection, MavHeader, MavlinkVersion, UdpConfig, UdpMode};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
+//! # fafp-test-autopilot — the Rust tests fly against the harness's PX4 emulator
+//!
+//! There is one PX4 emulator in this project, `sitl_harness`'s (PX4 v1.16's commander rules,
+//! multicopter controller and a quadrotor model). This crate starts it as
+//! `python -m sitl_harness autopilot --remote PORT --record FILE`, sending to the companion's
+//! `udpin` port as PX4 does, and on [`Emulator::stop`] reads back what it saw on the wire
+//! (sitl_harness/peer_record.py): the setpoints with their kernel receive stamps, the commands and the
+//! results it answered, the companion's heartbeats, and when it armed and entered OFFBOARD.
+//!
+//! The interpreter is `$FAFP_PYTHON`, else the repository's `.venv/bin/python` (made by
+//! `scripts/setup_venv`, which `scripts/test` runs first). A dev-dependency only.
+use serde::Deserialize;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-pub const LOITER: u32 = 0x0304_0000;
-pub const OFFBOARD: u32 = 0x0006_0000;
+/// MAV_RESULT values the tests look at.
+pub const ACCEPTED: u8 = 0;
+pub const TEMPORARILY_REJECTED: u8 = 1;
+/// MAV_CMD ids.
+pub const CMD_ARM: u16 = 400;
+pub const CMD_SET_MODE: u16 = 176;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One SET_POSITION_TARGET_LOCAL_NED as the emulator received it.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 pub struct SetpointRx {
-    /// Seconds since the peer started.
+    /// Unix time (s) at which the kernel received the datagram.
     pub t: f64,
     pub pos: [f32; 3],
     pub vel: [f32; 3],
     pub yaw: f32,
     pub type_mask: u16,
-    pub frame_local_ned: bool,
+    /// MAV_FRAME (1 = LOCAL_NED).
+    pub frame: u8,
 }
 
-#[derive(Clone, Debug, Default)]
+impl SetpointRx {
+    pub fn frame_local_ned(&self) -> bool {
+        self.frame == 1
+    }
+}
+
+/// What the emulator saw; times are Unix seconds.
+#[derive(Clone, Debug, Default, Deserialize)]
 pub struct Record {
     pub setpoints: Vec<SetpointRx>,
-    /// (t, command id) of every COMMAND_LONG.
+    /// (t, command id) of every COMMAND_LONG / COMMAND_INT.
     pub commands: Vec<(f64, u16)>,
-    pub companion_heartbeats: Vec<(f64, u8, u8)>,
-    pub offboard_since: Option<f64>,
+    /// (t, command id, MAV_RESULT) of every COMMAND_ACK sent, in order.
+    pub acks: Vec<(f64, u16, u8)>,
+    /// (t, MAV_TYPE, component id) of every heartbeat received.
+    pub heartbeats: Vec<(f64, u8, u8)>,
     pub armed_at: Option<f64>,
+    pub offboard_since: Option<f64>,
 }
 
-#[derive(Clone, Debug)]
-pub struct FakeOptions {
-    /// `udpout:` target: the companion's port.
-    pub companion: String,
-    pub heartbeat_hz: f64,
-    pub reject_first_mode: bool,
-    /// OFFBOARD shows in the heartbeat this long after an accepted request (PX4: ~1 s).
-    pub mode_delay_s: f64,
-    pub max_speed: f32,
+/// The harness's emulator, running as a child process.
+pub struct Emulator {
+    child: Option<Child>,
+    record: PathBuf,
+    dir: PathBuf,
 }
 
-impl FakeOptions {
-    pub fn new(companion_port: u16) -> Self {
-        FakeOptions { companion: format!("127.0.0.1:{companion_port}"), heartbeat_hz: 5.0, reject_first_mode: true, mode_delay_s: 0.3, max_speed: 4.0 }
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn python() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("FAFP_PYTHON") {
+        return Ok(PathBuf::from(p));
     }
+    let venv = repo_root().join(".venv/bin/python");
+    if venv.exists() {
+        return Ok(venv);
+    }
+    Err(format!(
+        "these tests fly against sitl_harness's PX4 emulator and found no Python for it: run scripts/setup_venv \
+         (makes {}) or set FAFP_PYTHON",
+        venv.display()
+    ))
 }
 
-pub struct FakeAutopilot {
-    pub record: Arc<Mutex<Record>>,
-    /// Force a mode (e.g. POSCTL) as if the pilot switched.
-    pub force_mode: Arc<Mutex<Option<u32>>>,
-    stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
-}
-
-struct Sim {
-    mode: u32,
-    armed: bool,
-    pos: [f32; 3],
-    vel: [f32; 3],
-    target: Option<[f32; 3]>,
-    mode_at: Option<f64>,
-    mode_requests: u32,
-}
-
-impl FakeAutopilot {
-    pub fn start(o: FakeOptions) -> std::io::Result<Self> {
-        let mut conn = UdpConfig::new(o.companion.clone(), UdpMode::Udpout).read_timeout(Duration::from_millis(20)).connect::<MavMessage>()?;
-        conn.set_protocol_version(MavlinkVersion::V2);
-        conn.set_allow_recv_any_version(true);
-        let conn = Arc::new(conn);
-        let record = Arc::new(Mutex::new(Record::default()));
-        let force_mode = Arc::new(Mutex::new(None));
-        let stop = Arc::new(AtomicBool::new(false));
-        let sim = Arc::new(Mutex::new(Sim { mode: LOITER, armed: false, pos: [0.0; 3], vel: [0.0; 3], target: None, mode_at: None, mode_requests: 0 }));
-        let start = Instant::now();
-        let hdr = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
-        // sender: heartbeat + position + physics at 50 Hz
-        let (cn, sm, st, fm, rec) = (conn.clone(), sim.clone(), stop.clone(), force_mode.clone(), record.clone());
-        let opts = o.clone();
-        let tx = std::thread::spawn(move || {
-            let dt = 0.02f32;
-            let mut k = 0u64;
-            let hb_every = ((50.0 / opts.heartbeat_hz).round() as u64).max(1);
-            while !st.load(Ordering::Relaxed) {
-                let t = start.elapsed().as_secs_f64();
-                let (hb, lp) = {
-                    let mut s = sm.lock().unwrap_or_else(|p| p.into_inner());
-                    if let Some(m) = *fm.lock().unwrap_or_else(|p| p.into_inner()) {
-                        s.mode = m;
-                    }
-                    if s.mode_at.is_some_and(|at| t >= at) {
-                        s.mode = OFFBOARD;
-                        s.mode_at = None;
-                        rec.lock().unwrap_or_else(|p| p.into_inner()).offboard_since.get_or_insert(t);
-                    }
-                    // point mass: velocity toward the position setpoint, limited
-                    let go = s.armed && s.mode == OFFBOARD;
-                    let tgt = if go { s.target.unwrap_or(s.pos) } else { s.pos };
-                    for i in 0..3 {
-                        let v = ((tgt[i] - s.pos[i]) * 2.0).clamp(-opts.max_speed, opts.max_speed);
-                        s.vel[i] = if go { v } else { 0.0 };
-                        s.pos[i] += s.vel[i] * dt;
-                    }
-                    let hb = MavMessage::HEARTBEAT(c::HEARTBEAT_DATA {
-                        custom_mode: s.mode,
-                        mavtype: c::MavType::MAV_TYPE_QUADROTOR,
-                        autopilot: c::MavAutopilot::MAV_AUTOPILOT_PX4,
-                        base_mode: c::MavModeFlag::from_bits_truncate(if s.armed { 0x80 | 0x1d } else { 0x1d }),
-                        system_status: c::MavState::MAV_STATE_STANDBY,
-                        mavlink_version: 3,
-                    });
-                    let lp = MavMessage::LOCAL_POSITION_NED(c::LOCAL_POSITION_NED_DATA {
-                        time_boot_ms: (t * 1000.0) as u32,
-                        x: s.pos[0],
-                        y: s.pos[1],
-                        z: s.pos[2],
-                        vx: s.vel[0],
-                        vy: s.vel[1],
-                        vz: s.vel[2],
-                    });
-                    (hb, lp)
-                };
-                if k % hb_every == 0 {
-                    let _ = cn.send(&hdr, &hb);
-                }
-                let _ = cn.send(&hdr, &lp);
-                k += 1;
-                std::thread::sleep(Duration::from_millis(20));
+impl Emulator {
+    /// Start the emulator sending to the companion's `udpin` port on 127.0.0.1 and wait until it
+    /// has bound its own port.
+    pub fn start(companion_port: u16) -> Result<Self, String> {
+        let py = python()?;
+        let dir = std::env::temp_dir().join(format!("fafp-emulator-{}-{companion_port}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let record = dir.join("record.json");
+        let mut child = Command::new(&py)
+            .args(["-m", "sitl_harness", "autopilot", "--bind", "0", "--remote", &companion_port.to_string()])
+            .arg("--record")
+            .arg(&record)
+            .current_dir(repo_root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| format!("starting {} -m sitl_harness autopilot: {e}", py.display()))?;
+        let stdout = child.stdout.take().ok_or("no stdout")?;
+        let (tx, rx) = std::sync::mpsc::channel();
+        // Keep reading so the child never blocks on a full pipe.
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
             }
         });
-        // receiver
-        let (cn, sm, st, rec) = (conn.clone(), sim.clone(), stop.clone(), record.clone());
-        let rx = std::thread::spawn(move || {
-            // Stands in for PX4's own real-time scheduling; best effort.
-            let _ = fafp_runtime::rt::set_realtime(30);
-            while !st.load(Ordering::Relaxed) {
-                let Ok((h, msg)) = cn.recv() else { continue };
-                let t = start.elapsed().as_secs_f64();
-                let mut r = rec.lock().unwrap_or_else(|p| p.into_inner());
-                match msg {
-                    MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
-                        r.setpoints.push(SetpointRx {
-                            t,
-                            pos: [m.x, m.y, m.z],
-                            vel: [m.vx, m.vy, m.vz],
-                            yaw: m.yaw,
-                            type_mask: m.type_mask.bits(),
-                            frame_local_ned: m.coordinate_frame == c::MavFrame::MAV_FRAME_LOCAL_NED,
-                        });
-                        sm.lock().unwrap_or_else(|p| p.into_inner()).target = Some([m.x, m.y, m.z]);
-                    }
-                    MavMessage::HEARTBEAT(hb) => r.companion_heartbeats.push((t, hb.mavtype as u8, h.component_id)),
-                    MavMessage::COMMAND_LONG(cmd) => {
-                        let id = cmd.command as u16;
-                        r.commands.push((t, id));
-                        let mut s = sm.lock().unwrap_or_else(|p| p.into_inner());
-                        let ack = |res: c::MavResult| {
-                            MavMessage::COMMAND_ACK(c::COMMAND_ACK_DATA { command: cmd.command, result: res, ..Default::default() })
-                        };
-                        match cmd.command {
-                            c::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
-                                s.armed = cmd.param1 == 1.0;
-                                r.armed_at.get_or_insert(t);
-                                let _ = cn.send(&hdr, &ack(c::MavResult::MAV_RESULT_ACCEPTED));
-                            }
-                            c::MavCmd::MAV_CMD_DO_SET_MODE => {
-                                s.mode_requests += 1;
-                                let _ = cn.send(&hdr, &ack(c::MavResult::MAV_RESULT_ACCEPTED));
-                                let ok = cmd.param1 == 1.0 && cmd.param2 == 6.0 && !(o.reject_first_mode && s.mode_requests == 1);
-                                let real = if ok { c::MavResult::MAV_RESULT_ACCEPTED } else { c::MavResult::MAV_RESULT_TEMPORARILY_REJECTED };
-                                let _ = cn.send(&hdr, &ack(real));
-                                if ok && s.mode != OFFBOARD {
-                                    s.mode_at = Some(t + o.mode_delay_s);
-                                }
-                            }
-                            c::MavCmd::MAV_CMD_NAV_LAND => {
-                                s.mode = 0x0604_0000;
-                                let _ = cn.send(&hdr, &ack(c::MavResult::MAV_RESULT_ACCEPTED));
-                            }
-                            _ => {
-                                let _ = cn.send(&hdr, &ack(c::MavResult::MAV_RESULT_UNSUPPORTED));
-                            }
-                        }
-                    }
-                    _ => {}
+        let mut emulator = Emulator { child: Some(child), record, dir };
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(line) if line.starts_with("autopilot: bound udp") => return Ok(emulator),
+                Ok(_) => {}
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(format!("the emulator exited before binding: {:?}", emulator.wait()));
                 }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) if Instant::now() > deadline => {
+                    return Err("the emulator did not bind within 30 s".into());
+                }
+                Err(_) => {}
             }
-        });
-        Ok(FakeAutopilot { record, force_mode, stop, threads: vec![tx, rx] })
-    }
-
-    pub fn snapshot(&self) -> Record {
-        self.record.lock().unwrap_or_else(|p| p.into_inner()).clone()
-    }
-
-    pub fn stop(mut self) -> Record {
-        self.stop.store(true, Ordering::Relaxed);
-        for t in self.threads.drain(..) {
-            let _ = t.join();
         }
-        self.snapshot()
+    }
+
+    fn wait(&mut self) -> Option<std::process::ExitStatus> {
+        self.child.take().and_then(|mut c| c.wait().ok())
+    }
+
+    /// Stop it (SIGTERM, as Ctrl-C) and read what it recorded.
+    pub fn stop(mut self) -> Result<Record, String> {
+        if let Some(c) = &self.child {
+            let _ = Command::new("kill").args(["-TERM", &c.id().to_string()]).status();
+        }
+        let status = self.wait();
+        let text = std::fs::read_to_string(&self.record)
+            .map_err(|e| format!("the emulator (exit {status:?}) left no record {}: {e}", self.record.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", self.record.display()))
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
 

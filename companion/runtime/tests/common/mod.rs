@@ -23,7 +23,7 @@ pub fn setup() -> ReplanSetup {
 }
 
 /// The default config on loopback: MAVLink `udpin` on `mav`, Zenoh listening on `zport`, key
-/// prefix `prefix`, planner `planner`, arming on (the fake autopilot expects it).
+/// prefix `prefix`, planner `planner`, arming on (as the demo and the harness fly).
 pub fn loopback_config(mav: u16, zport: u16, prefix: &str, planner: &str) -> CompanionConfig {
     CompanionConfig::default()
         .apply(Overrides {

@@ -1,0 +1,88 @@
+//! What `companion run` does to a method's plans between the planner and the vehicle: a clearance
+//! margin for the tracking error, the repair's step bound, where a replan starts, the smoothing and
+//! easing of each plan, the trail guide, and the refusal of plans the vehicle cannot fly. It is part
+//! of a [`crate::method::Method`] (`[shaping]` in a method file) so that the benchmark runs exactly
+//! what flies; `companion run` takes it from the method file or from its config's `[planning]`.
+use crate::safety::feasibility::max_step;
+use crate::smoothing::{Shaping, SmoothConfig};
+use fafp_types::planner::Planner;
+use fafp_types::protocol::ReplanSetup;
+use serde::{Deserialize, Serialize};
+
+/// Every field is required in a method file, so a file says everything that flies. The defaults
+/// are `companion run`'s (mission_configs/companion.toml documents why each value).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlightShaping {
+    /// Added to the planner's obstacle clearances (m; RSEPSS d_safe / d_trigger, the prefix guard,
+    /// Future-MPC's d_safe): the tracking-error budget of a vehicle that does not fly its plan exactly.
+    pub clearance_margin_m: f32,
+    /// Bound the safety repair's steps by the plan check's (1.5 × max speed × Δt).
+    pub repair_max_step: bool,
+    /// Replan from the current plan's state at "now" while the vehicle is within this distance of it
+    /// (m); farther off, from the measured state. 0 = always from the measured state.
+    pub replan_from_plan_within_m: f32,
+    /// Clearance-preserving smoothing steps per plan ([`crate::smoothing::smooth`]); 0 = off.
+    pub smooth_iterations: usize,
+    /// Farthest a smoothed waypoint may end from the sampled one (m).
+    pub smooth_max_shift_m: f32,
+    /// Waypoints (0.2 s each) over which a new plan eases in from the start velocity; 0 = off.
+    pub ease_in_steps: usize,
+    /// Plan toward the target's trail when it is out of sight beyond the track tolerance
+    /// ([`crate::trail_guide`]).
+    pub trail_guide: bool,
+}
+
+impl Default for FlightShaping {
+    fn default() -> Self {
+        FlightShaping {
+            clearance_margin_m: 0.2,
+            repair_max_step: false,
+            replan_from_plan_within_m: 1.0,
+            smooth_iterations: 250,
+            smooth_max_shift_m: 0.8,
+            ease_in_steps: 0,
+            trail_guide: false,
+        }
+    }
+}
+
+impl FlightShaping {
+    /// Refuse values out of range: `Err((field, why))`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((field, format!("must be a finite number >= 0, got {v}")));
+            }
+        }
+        if self.ease_in_steps > 16 {
+            return Err(("ease_in_steps", "must be <= 16 (3.2 s)".into()));
+        }
+        if self.smooth_iterations > 1000 {
+            return Err(("smooth_iterations", "must be <= 1000".into()));
+        }
+        Ok(())
+    }
+
+    /// Set the clearance margin and, with `repair_max_step`, the repair's step bound on `planner`.
+    pub fn configure(&self, planner: &mut dyn Planner, setup: &ReplanSetup) {
+        planner.set_clearance_margin(self.clearance_margin_m);
+        if self.repair_max_step {
+            planner.set_max_step(max_step(setup.max_speed, setup.rollout.dt));
+        }
+    }
+
+    /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
+    /// RSEPSS d_safe + `clearance_margin_m`.
+    pub fn shaping(&self) -> Shaping {
+        Shaping {
+            ease_in_steps: self.ease_in_steps,
+            smooth: SmoothConfig {
+                iterations: self.smooth_iterations,
+                max_shift: self.smooth_max_shift_m,
+                min_clearance: crate::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
+                ..Default::default()
+            },
+        }
+    }
+}
