@@ -444,14 +444,15 @@ class Runner:
         from .plot import top_view
 
         scene, zero = self.scene, self.wall_zero
-        tgt = np.array([scene.target_at(t)[0] for t in np.arange(scene.target_t0, scene.duration + 1e-9, scene.dt)])
+        tgt_t = np.arange(scene.target_t0, scene.duration + 1e-9, scene.dt)
+        tgt = np.array([scene.target_at(t)[0] for t in tgt_t])
         col = pos[clearance(scene, pos) < scene.uav_radius] if len(pos) else []
         m = result.get("metrics") or {}
         title = (f"{scene.mission} ep {scene.episode}: {result['status']}  "
                  f"STT@8 {m.get('stt@8', float('nan')):.2f}  CR {m.get('cr', float('nan')):.0f}") if m else scene.mission
         top_view(str(self.out / "top_view.png"), scene, pos[:, :2] if len(pos) else [], tgt[:, :2],
                  sp_pos[np.isfinite(sp_pos).all(axis=1)][:, :2] if len(sp_pos) else None,
-                 col[:, :2] if len(col) else None, title)
+                 col[:, :2] if len(col) else None, title, uav_t=np.asarray(stamps) - zero if len(pos) and zero is not None else None, target_t=tgt_t)
 
 
 def _jsonable(obj):
