@@ -3,14 +3,16 @@
 //! easing of each plan, the trail guide, and the refusal of plans the vehicle cannot fly. It is part
 //! of a [`crate::method::Method`] (`[shaping]` in a method file) so that the benchmark runs exactly
 //! what flies; `companion run` takes it from the method file or from its config's `[planning]`.
+use crate::catch_up::{CatchUp, CATCH_UP_ACCEL, CATCH_UP_OPEN_MARGIN_M};
 use crate::safety::feasibility::max_step;
 use crate::smoothing::{Shaping, SmoothConfig};
 use fafp_types::planner::Planner;
 use fafp_types::protocol::ReplanSetup;
 use serde::{Deserialize, Serialize};
 
-/// Every field is required in a method file, so a file says everything that flies. The defaults
-/// are `companion run`'s (mission_configs/companion.toml documents why each value).
+/// Every field but the later `catch_up` and `catch_up_open_margin_m` is required in a method file, so a file says everything that
+/// flies (a file without `catch_up` flies without it, as it did when it was written). The defaults are
+/// `companion run`'s (mission_configs/companion.toml documents why each value).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlightShaping {
@@ -31,6 +33,18 @@ pub struct FlightShaping {
     /// Plan toward the target's trail when it is out of sight beyond the track tolerance
     /// ([`crate::trail_guide`]).
     pub trail_guide: bool,
+    /// Beyond the track tolerance from the target, fly each plan along its own path at up to the
+    /// vehicle's max speed ([`crate::catch_up`]).
+    #[serde(default)]
+    pub catch_up: bool,
+    /// Catching up only where the sped-up waypoints of the next 2 s keep this much beyond the
+    /// smoothing's floor (d_safe + `clearance_margin_m`) from every obstacle (m).
+    #[serde(default = "d_catch_up_open_margin")]
+    pub catch_up_open_margin_m: f32,
+}
+
+fn d_catch_up_open_margin() -> f32 {
+    CATCH_UP_OPEN_MARGIN_M
 }
 
 impl Default for FlightShaping {
@@ -43,6 +57,8 @@ impl Default for FlightShaping {
             smooth_max_shift_m: 0.8,
             ease_in_steps: 0,
             trail_guide: false,
+            catch_up: false,
+            catch_up_open_margin_m: CATCH_UP_OPEN_MARGIN_M,
         }
     }
 }
@@ -50,7 +66,7 @@ impl Default for FlightShaping {
 impl FlightShaping {
     /// Refuse values out of range: `Err((field, why))`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m)] {
+        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m), ("catch_up_open_margin_m", self.catch_up_open_margin_m)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err((field, format!("must be a finite number >= 0, got {v}")));
             }
@@ -72,10 +88,12 @@ impl FlightShaping {
         }
     }
 
-    /// The easing and smoothing every plan gets before it is streamed; the floor of both is the
-    /// RSEPSS d_safe + `clearance_margin_m`.
-    pub fn shaping(&self) -> Shaping {
+    /// The easing, smoothing and catching up every plan gets before it is streamed, for a vehicle
+    /// of `setup`; the floor of easing and smoothing is the RSEPSS d_safe + `clearance_margin_m`.
+    pub fn shaping(&self, setup: &ReplanSetup) -> Shaping {
+        let floor = crate::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m;
         Shaping {
+            catch_up: self.catch_up.then_some(CatchUp { beyond_m: setup.rollout.track_tolerance, speed: setup.max_speed, accel: CATCH_UP_ACCEL, open_m: floor + self.catch_up_open_margin_m }),
             ease_in_steps: self.ease_in_steps,
             smooth: SmoothConfig {
                 iterations: self.smooth_iterations,

@@ -20,6 +20,7 @@
 //! The learned networks (fafp-flow-net, fafp-predictor-net) implement the traits of fafp-types and
 //! plug in here; the benchmark (fafp-bench) and the flight runtime (fafp-runtime) both call [`observe`].
 
+pub mod catch_up;
 pub mod execution;
 pub mod flight_shaping;
 pub mod flow;

@@ -14,6 +14,7 @@
 //! min(its clearance before, `min_clearance`), so a smoothed point is never closer than d_safe to the
 //! obstacle model unless the plan already was. It also stays within `max_shift` of the planned point,
 //! so the plan's intent (which side of a tree) is kept.
+use crate::catch_up::CatchUp;
 use crate::safety::clearance::{self, Clearance, Geometry};
 use fafp_types::Vec3;
 
@@ -25,23 +26,30 @@ pub struct Shaping {
     pub ease_in_steps: usize,
     /// [`smooth`] (`iterations` 0 = off); its `min_clearance` is also the easing's floor.
     pub smooth: SmoothConfig,
+    /// Last, the plan retimed along its own path while the target is far ([`crate::catch_up`]).
+    pub catch_up: Option<CatchUp>,
 }
 
 impl Shaping {
     pub fn is_off(&self) -> bool {
-        self.ease_in_steps == 0 && self.smooth.iterations == 0
+        self.ease_in_steps == 0 && self.smooth.iterations == 0 && self.catch_up.is_none()
     }
 
     /// `traj` = the plan's H waypoints after the start `p0` moving at `v0`, in the frame of
-    /// `obstacles` (the planner's ego frame, ground at `ground_z`). The obstacle model (the one the
-    /// flow planners' repair uses) is built only when something is on.
-    pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, obstacles: &[Vec3], ground_z: f32) -> Vec<Vec3> {
+    /// `obstacles` (the planner's ego frame, ground at `ground_z`); `target` = the target's current
+    /// position in that frame. The obstacle model (the one the flow planners' repair uses) is built
+    /// only when something is on.
+    pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, obstacles: &[Vec3], ground_z: f32, target: Vec3) -> Vec<Vec3> {
         if self.is_off() {
             return traj;
         }
         let model = clearance::build(obstacles, ground_z, Geometry::default());
         let eased = ease_in(&traj, p0, v0, dt, self.ease_in_steps, model.as_ref(), self.smooth.min_clearance);
-        smooth(&eased, p0, v0, dt, model.as_ref(), &self.smooth)
+        let shaped = smooth(&eased, p0, v0, dt, model.as_ref(), &self.smooth);
+        match &self.catch_up {
+            Some(c) => c.apply(shaped, p0, v0, dt, target, model.as_ref()),
+            None => shaped,
+        }
     }
 }
 
@@ -232,12 +240,12 @@ mod tests {
     fn shaping_eases_in_then_smooths_and_off_is_the_plan() {
         let (new, v0) = turn();
         let smooth_cfg = SmoothConfig { iterations: 30, ..Default::default() };
-        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg };
+        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg, catch_up: None };
         let none = Points(&[]);
         let by_hand = smooth(&ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, smooth_cfg.min_clearance), Vec3::zeros(), v0, 0.2, &none, &smooth_cfg);
-        assert_eq!(on.apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), by_hand);
+        assert_eq!(on.apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0, Vec3::zeros()), by_hand);
         assert_ne!(by_hand, new, "the test's plan must change");
         assert!(Shaping::default().is_off());
-        assert_eq!(Shaping::default().apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0), new);
+        assert_eq!(Shaping::default().apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0, Vec3::zeros()), new);
     }
 }

@@ -268,6 +268,15 @@ pub struct PlanningCfg {
     /// (`fafp_plan::trail_guide`; `companion bench --trail-guide` measures it).
     #[serde(default = "d_trail_guide")]
     pub trail_guide: bool,
+    /// While the target is farther than the mission's track tolerance (8 m), fly each plan along its
+    /// own path faster, up to the vehicle's max speed (accelerating at 2 m/s², braking for the path's end),
+    /// never slower than planned (`fafp_plan::catch_up`).
+    #[serde(default = "d_catch_up")]
+    pub catch_up: bool,
+    /// Catch up only where the sped-up waypoints of the next 2 s keep this much beyond d_safe +
+    /// `clearance_margin_m` from every obstacle (m).
+    #[serde(default = "d_catch_up_open_margin")]
+    pub catch_up_open_margin_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -524,6 +533,8 @@ fn d_flight_max_accel() -> f32 { 5.0 }
 fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
 fn d_flight_altitude() -> f32 { 2.5 }
 fn d_trail_guide() -> bool { FlightShaping::default().trail_guide }
+fn d_catch_up() -> bool { FlightShaping::default().catch_up }
+fn d_catch_up_open_margin() -> f32 { FlightShaping::default().catch_up_open_margin_m }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }
@@ -566,6 +577,8 @@ impl PlanningCfg {
             smooth_max_shift_m: self.smooth_max_shift_m,
             ease_in_steps: self.ease_in_steps,
             trail_guide: self.trail_guide,
+            catch_up: self.catch_up,
+            catch_up_open_margin_m: self.catch_up_open_margin_m,
         }
     }
 
@@ -576,11 +589,11 @@ impl PlanningCfg {
         if own != FlightShaping::default() && own != s {
             return Err(field_err(
                 "planning",
-                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide) too: keep one",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m) too: keep one",
             ));
         }
-        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide } = s;
-        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, ..self.clone() };
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m, ..self.clone() };
         Ok(())
     }
 }
