@@ -9,31 +9,29 @@
 //!
 //! What: the plan's geometry is kept (every new waypoint lies on the polyline start → waypoints, so
 //! the way round each obstacle is the planner's). Only the timing along it changes: from the start
-//! speed, accelerate at `accel` toward `speed`, and brake in time to stop at the path's end. Each
-//! waypoint is taken at whichever is farther along the path, the plan's own timing or this profile,
-//! so a plan is never slowed down. Nothing changes while the target is within `beyond_m`, nor when a
-//! retimed waypoint of the next [`CHECK_STEPS`] comes closer than `open_m` to an obstacle: faster
-//! means farther off the plan behind PX4, so the plan is sped up only in the open.
+//! speed, accelerate at `accel` toward `speed`, and brake in time to stop at the path's end. Faster
+//! means farther off the plan behind PX4 (its lag turns a speed-up Δv into up to Δv·lag of
+//! cross-track error), so the speed-up at a waypoint is at most (its clearance − `floor_m`) / `lag_s`
+//! beyond the plan's own speed there: none where the plan grazes its clearance floor, the full
+//! speed in the open. The profile never falls behind the plan's own timing, so a plan is never slowed
+//! down. Nothing changes while the target is within `beyond_m`.
 use crate::safety::clearance::Clearance;
 use fafp_types::Vec3;
 
 /// Settings: engaged beyond `beyond_m` from the target (horizontal), up to `speed` (m/s), at `accel`
-/// (m/s²), where the sped-up waypoints keep `open_m` from every obstacle.
+/// (m/s²), sped up by at most (clearance − `floor_m`) / `lag_s` over the plan's own speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CatchUp {
     pub beyond_m: f32,
     pub speed: f32,
     pub accel: f32,
-    pub open_m: f32,
+    pub floor_m: f32,
+    pub lag_s: f32,
 }
 
-/// How far ahead the open-space check looks (waypoints; 2 s at Δt 0.2 s, past the 0.8 s prefix
-/// flown before the next replan).
-pub const CHECK_STEPS: usize = 10;
-/// The default `open_m` beyond the smoothing's clearance floor (d_safe + margin; method files and
-/// `[planning] catch_up_open_margin_m` change it): PX4's cross-track error p95 in the real-PX4
-/// sweeps (0.8 m).
-pub const CATCH_UP_OPEN_MARGIN_M: f32 = 0.8;
+/// The default `lag_s` (s; method files and `[planning] catch_up_lag_s` change it): chosen offline on
+/// episode seed 7 (docs/results/fcitl_px4_catch_up).
+pub const CATCH_UP_LAG_S: f32 = 0.5;
 
 /// Acceleration along the path while catching up (m/s²): well inside PX4's MPC_ACC_HOR (3 m/s²)
 /// and the missions' 5 m/s², so the vehicle can fly what it is sent.
@@ -43,22 +41,17 @@ impl CatchUp {
     /// `traj` = H waypoints at k·dt (k = 1..H) after the start `p0` moving at `v0`; `target` = the
     /// target's current position and `model` the obstacles, in the same frame.
     pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, target: Vec3, model: &dyn Clearance) -> Vec<Vec3> {
-        if (target - p0).xy().norm() <= self.beyond_m || traj.is_empty() || !(dt > 0.0 && self.speed > 0.0 && self.accel > 0.0) {
+        if (target - p0).xy().norm() <= self.beyond_m || traj.is_empty() || !(dt > 0.0 && self.speed > 0.0 && self.accel > 0.0 && self.lag_s > 0.0) {
             return traj;
         }
-        let fast = retime(&traj, p0, v0.norm(), dt, self.speed, self.accel);
-        let open = fast.iter().take(CHECK_STEPS).all(|q| model.nearest(q).is_none_or(|(d, _)| d >= self.open_m));
-        if open {
-            fast
-        } else {
-            traj
-        }
+        let clearance = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+        retime(&traj, p0, v0.norm(), dt, self, &clearance)
     }
 }
 
-/// `traj` retimed along its own path as [`CatchUp`] says: start speed `v0`, up to `speed`, at
-/// `accel`, stopping at the path's end; never behind the plan's own timing.
-pub fn retime(traj: &[Vec3], p0: Vec3, v0: f32, dt: f32, speed: f32, accel: f32) -> Vec<Vec3> {
+/// `traj` retimed along its own path as [`CatchUp`] says, from start speed `v0`; `clearance` = the
+/// distance from a point to the nearest obstacle.
+pub fn retime(traj: &[Vec3], p0: Vec3, v0: f32, dt: f32, c: &CatchUp, clearance: &dyn Fn(&Vec3) -> f32) -> Vec<Vec3> {
     // Cumulative arc length of p0, traj[0], traj[1], …
     let mut along = Vec::with_capacity(traj.len() + 1);
     along.push(0.0f32);
@@ -86,14 +79,26 @@ pub fn retime(traj: &[Vec3], p0: Vec3, v0: f32, dt: f32, speed: f32, accel: f32)
     };
     let (mut s, mut v) = (0.0f32, v0.max(0.0));
     let mut out = Vec::with_capacity(traj.len());
-    for (k, _) in traj.iter().enumerate() {
+    for k in 0..traj.len() {
+        let planned = along[k + 1];
+        let v_plan = (planned - along[k]) / dt;
         // The fastest v from which, after this step, the rest of the path still suffices to stop:
         // v·dt + v²/(2a) ≤ remaining.
-        let ad = accel * dt;
-        let brake = -ad + (ad * ad + 2.0 * accel * (total - s).max(0.0)).sqrt();
-        v = (v + accel * dt).min(speed).min(brake).max(0.0);
-        s = (s + v * dt).min(total);
-        out.push(point_at(s.max(along[k + 1])));
+        let ad = c.accel * dt;
+        let brake = -ad + (ad * ad + 2.0 * c.accel * (total - s).max(0.0)).sqrt();
+        let mut next = (v + ad).min(c.speed).min(brake).max(0.0);
+        // No faster than the plan by more than the clearance there allows.
+        let slack = (clearance(&point_at(s + next * dt)) - c.floor_m).max(0.0);
+        next = next.min(v_plan + slack / c.lag_s);
+        s += next * dt;
+        v = next;
+        if s < planned {
+            // Never behind the plan: take its timing and its speed.
+            s = planned;
+            v = v_plan;
+        }
+        s = s.min(total);
+        out.push(point_at(s));
     }
     out
 }
@@ -110,14 +115,14 @@ mod tests {
 
     #[test]
     fn near_the_target_nothing_changes() {
-        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, open_m: 1.6 };
+        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, floor_m: 0.8, lag_s: 0.5 };
         let plan = line(20, 0.6);
         assert_eq!(c.apply(plan.clone(), Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0), 0.2, Vec3::new(7.9, 0.0, 0.0), build(&[], -10.0, Geometry::default()).as_ref()), plan);
     }
 
     #[test]
     fn far_from_the_target_the_plan_speeds_up_on_its_own_path_and_stops_at_its_end() {
-        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, open_m: 1.6 };
+        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, floor_m: 0.8, lag_s: 0.5 };
         // An L-shaped path at 3 m/s: 10 steps east, then 30 north.
         let mut plan: Vec<Vec3> = (1..=10).map(|k| Vec3::new(0.6 * k as f32, 0.0, 0.0)).collect();
         plan.extend((1..=30).map(|k| Vec3::new(6.0, 0.6 * k as f32, 0.0)));
@@ -145,7 +150,7 @@ mod tests {
 
     #[test]
     fn a_plan_that_stops_is_reached_and_held() {
-        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, open_m: 1.6 };
+        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, floor_m: 0.8, lag_s: 0.5 };
         let mut plan = line(5, 0.4);
         plan.extend(std::iter::repeat(Vec3::new(2.0, 0.0, 0.0)).take(10));
         let out = c.apply(plan, Vec3::zeros(), Vec3::zeros(), 0.2, Vec3::new(30.0, 0.0, 0.0), build(&[], -10.0, Geometry::default()).as_ref());
@@ -155,17 +160,22 @@ mod tests {
 
     #[test]
     fn near_an_obstacle_the_plan_keeps_its_timing() {
-        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, open_m: 1.6 };
+        let c = CatchUp { beyond_m: 8.0, speed: 7.0, accel: 2.0, floor_m: 0.8, lag_s: 0.5 };
         let plan = line(30, 0.6);
-        // A post 1.2 m beside the path, 3 m ahead: inside open_m of the sped-up prefix.
-        let post: Vec<Vec3> = (0..10).map(|k| Vec3::new(3.0, 1.2, k as f32 * 0.3)).collect();
-        let model = build(&post, -10.0, Geometry::default());
+        // A wall of posts 0.8 m beside the whole path (the clearance floor): no speed-up at all.
+        let wall: Vec<Vec3> = (0..60).flat_map(|i| (0..10).map(move |k| Vec3::new(i as f32 * 0.3, 0.8, k as f32 * 0.3))).collect();
+        let model = build(&wall, -10.0, Geometry::default());
         let out = c.apply(plan.clone(), Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0), 0.2, Vec3::new(30.0, 0.0, 0.0), model.as_ref());
-        assert_eq!(out, plan);
-        // The same post 5 m to the side leaves the way open.
-        let far: Vec<Vec3> = post.iter().map(|p| Vec3::new(p.x, 5.0, p.z)).collect();
-        let model = build(&far, -10.0, Geometry::default());
+        assert!(out.iter().zip(&plan).all(|(a, b)| (a - b).norm() < 1e-3), "{out:?}");
+        // 1.2 m beside it: at most (1.2 − 0.8) / 0.5 = 0.8 m/s faster than the plan's 3 m/s.
+        let wall: Vec<Vec3> = wall.iter().map(|p| Vec3::new(p.x, 1.2, p.z)).collect();
+        let model = build(&wall, -10.0, Geometry::default());
         let out = c.apply(plan.clone(), Vec3::zeros(), Vec3::new(3.0, 0.0, 0.0), 0.2, Vec3::new(30.0, 0.0, 0.0), model.as_ref());
         assert_ne!(out, plan);
+        let mut prev = 0.0;
+        for q in out.iter().take(8) {
+            assert!((q.x - prev) / 0.2 <= 3.0 + 0.8 + 0.05, "{out:?}");
+            prev = q.x;
+        }
     }
 }

@@ -3,14 +3,14 @@
 //! easing of each plan, the trail guide, and the refusal of plans the vehicle cannot fly. It is part
 //! of a [`crate::method::Method`] (`[shaping]` in a method file) so that the benchmark runs exactly
 //! what flies; `companion run` takes it from the method file or from its config's `[planning]`.
-use crate::catch_up::{CatchUp, CATCH_UP_ACCEL, CATCH_UP_OPEN_MARGIN_M};
+use crate::catch_up::{CatchUp, CATCH_UP_ACCEL, CATCH_UP_LAG_S};
 use crate::safety::feasibility::max_step;
 use crate::smoothing::{Shaping, SmoothConfig};
 use fafp_types::planner::Planner;
 use fafp_types::protocol::ReplanSetup;
 use serde::{Deserialize, Serialize};
 
-/// Every field but the later `catch_up` and `catch_up_open_margin_m` is required in a method file, so a file says everything that
+/// Every field but the later `catch_up` and `catch_up_lag_s` is required in a method file, so a file says everything that
 /// flies (a file without `catch_up` flies without it, as it did when it was written). The defaults are
 /// `companion run`'s (mission_configs/companion.toml documents why each value).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -37,14 +37,14 @@ pub struct FlightShaping {
     /// vehicle's max speed ([`crate::catch_up`]).
     #[serde(default)]
     pub catch_up: bool,
-    /// Catching up only where the sped-up waypoints of the next 2 s keep this much beyond the
-    /// smoothing's floor (d_safe + `clearance_margin_m`) from every obstacle (m).
-    #[serde(default = "d_catch_up_open_margin")]
-    pub catch_up_open_margin_m: f32,
+    /// While catching up, a waypoint is flown at most (its clearance − d_safe − `clearance_margin_m`)
+    /// / this (s) faster than planned: PX4's lag turns a speed-up into cross-track error.
+    #[serde(default = "d_catch_up_lag")]
+    pub catch_up_lag_s: f32,
 }
 
-fn d_catch_up_open_margin() -> f32 {
-    CATCH_UP_OPEN_MARGIN_M
+fn d_catch_up_lag() -> f32 {
+    CATCH_UP_LAG_S
 }
 
 impl Default for FlightShaping {
@@ -58,7 +58,7 @@ impl Default for FlightShaping {
             ease_in_steps: 0,
             trail_guide: false,
             catch_up: false,
-            catch_up_open_margin_m: CATCH_UP_OPEN_MARGIN_M,
+            catch_up_lag_s: CATCH_UP_LAG_S,
         }
     }
 }
@@ -66,10 +66,13 @@ impl Default for FlightShaping {
 impl FlightShaping {
     /// Refuse values out of range: `Err((field, why))`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m), ("catch_up_open_margin_m", self.catch_up_open_margin_m)] {
+        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err((field, format!("must be a finite number >= 0, got {v}")));
             }
+        }
+        if !(self.catch_up_lag_s.is_finite() && self.catch_up_lag_s > 0.0) {
+            return Err(("catch_up_lag_s", format!("must be a finite number > 0, got {}", self.catch_up_lag_s)));
         }
         if self.ease_in_steps > 16 {
             return Err(("ease_in_steps", "must be <= 16 (3.2 s)".into()));
@@ -93,7 +96,7 @@ impl FlightShaping {
     pub fn shaping(&self, setup: &ReplanSetup) -> Shaping {
         let floor = crate::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m;
         Shaping {
-            catch_up: self.catch_up.then_some(CatchUp { beyond_m: setup.rollout.track_tolerance, speed: setup.max_speed, accel: CATCH_UP_ACCEL, open_m: floor + self.catch_up_open_margin_m }),
+            catch_up: self.catch_up.then_some(CatchUp { beyond_m: setup.rollout.track_tolerance, speed: setup.max_speed, accel: CATCH_UP_ACCEL, floor_m: floor, lag_s: self.catch_up_lag_s }),
             ease_in_steps: self.ease_in_steps,
             smooth: SmoothConfig {
                 iterations: self.smooth_iterations,

@@ -273,10 +273,10 @@ pub struct PlanningCfg {
     /// never slower than planned (`fafp_plan::catch_up`).
     #[serde(default = "d_catch_up")]
     pub catch_up: bool,
-    /// Catch up only where the sped-up waypoints of the next 2 s keep this much beyond d_safe +
-    /// `clearance_margin_m` from every obstacle (m).
-    #[serde(default = "d_catch_up_open_margin")]
-    pub catch_up_open_margin_m: f32,
+    /// While catching up, a waypoint is flown at most (its clearance − d_safe − `clearance_margin_m`)
+    /// / this (s) faster than planned.
+    #[serde(default = "d_catch_up_lag")]
+    pub catch_up_lag_s: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -534,7 +534,7 @@ fn d_flight_altitude_band() -> [f32; 2] { [1.0, 6.0] }
 fn d_flight_altitude() -> f32 { 2.5 }
 fn d_trail_guide() -> bool { FlightShaping::default().trail_guide }
 fn d_catch_up() -> bool { FlightShaping::default().catch_up }
-fn d_catch_up_open_margin() -> f32 { FlightShaping::default().catch_up_open_margin_m }
+fn d_catch_up_lag() -> f32 { FlightShaping::default().catch_up_lag_s }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }
@@ -578,7 +578,7 @@ impl PlanningCfg {
             ease_in_steps: self.ease_in_steps,
             trail_guide: self.trail_guide,
             catch_up: self.catch_up,
-            catch_up_open_margin_m: self.catch_up_open_margin_m,
+            catch_up_lag_s: self.catch_up_lag_s,
         }
     }
 
@@ -589,11 +589,11 @@ impl PlanningCfg {
         if own != FlightShaping::default() && own != s {
             return Err(field_err(
                 "planning",
-                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m) too: keep one",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s) too: keep one",
             ));
         }
-        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m } = s;
-        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_open_margin_m, ..self.clone() };
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, ..self.clone() };
         Ok(())
     }
 }
