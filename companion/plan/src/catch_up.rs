@@ -29,8 +29,9 @@ pub struct CatchUp {
     pub lag_s: f32,
 }
 
-/// The default `lag_s` (s; method files and `[planning] catch_up_lag_s` change it): chosen offline on
-/// episode seed 7 (docs/results/fcitl_px4_catch_up).
+/// The default `lag_s` (s; method files and `[planning] catch_up_lag_s` change it). Catch-up itself is
+/// off by default: at lags 0.25–1.0 s it collided in the tracked benchmark on seed 7
+/// (docs/results/fcitl_px4_catch_up).
 pub const CATCH_UP_LAG_S: f32 = 0.5;
 
 /// Acceleration along the path while catching up (m/s²): well inside PX4's MPC_ACC_HOR (3 m/s²)
