@@ -41,7 +41,8 @@ def _run(a) -> int:
                     prefix=a.prefix, profile=a.profile, target_rate_hz=a.target_rate,
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
                     lidar_latency_s=a.lidar_latency,
-                    ready_timeout_s=a.ready_timeout, seed=a.seed, mavlink_signing_key=a.mavlink_signing_key)
+                    ready_timeout_s=a.ready_timeout, seed=a.seed, mavlink_signing_key=a.mavlink_signing_key,
+                    estimator_error=a.estimator_error)
     result = Runner(cfg).run()
     m = result.get("metrics") or {}
     summary = {k: m.get(k) for k in ("reference_rmse_m", "target_rmse_m", "cr", "stt@8", "str@8")} if m else {}
@@ -164,6 +165,9 @@ def main(argv=None) -> int:
     r.add_argument("--lidar-latency", type=float, default=0.0, help="s, delay before each lidar scan is sent")
     r.add_argument("--ready-timeout", type=float, default=60.0)
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--estimator-error", action="store_true",
+                   help="internal autopilot: fly and report the state with PX4's EKF2 position error (bias + wander "
+                        "fitted to real PX4 SIH flights; sitl_harness/estimator.py) instead of the exact state")
     r.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
                    help="internal autopilot requires MAVLink 2 signing with this key (64 hex characters); "
                         "configure the companion with [mavlink] signing_key_file (e.g. --companion-arg --config ...)")

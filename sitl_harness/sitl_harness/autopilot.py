@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .commander import SEV_WARNING, Commander, Result
+from .estimator import EstimatorError
 from .control import MulticopterController
 from .mavlink_link import UdpLink
 from .offboard_codec import SetpointRefused, decode_position_target
@@ -70,10 +71,12 @@ class Autopilot:
     def __init__(self, params: Params | None = None, *, bind=("127.0.0.1", 14580),
                  remote=("127.0.0.1", 14540), gcs: tuple | None = None, sysid: int = 1,
                  yaw_ned: float = 0.0, truth_rate_hz: float = 100.0, signing_key: bytes | None = None,
-                 record: PeerRecord | None = None):
+                 record: PeerRecord | None = None, seed: int = 0):
         """`signing_key` (32 bytes): require MAVLink 2 signing on every link, as PX4 with MAV_SIGN_CFG;
         unsigned / badly signed commands and setpoints are ignored and counted (`signing_counts()`).
-        `record`: also note what the peer sent and what was answered (peer_record.py)."""
+        `record`: also note what the peer sent and what was answered (peer_record.py). With
+        `params.estimator.enabled` the controller, commander and telemetry see the state as PX4's
+        estimator would (estimator.py, drawn from `seed`); the harness's truth stays exact."""
         self.record = record
         self.params = params or Params()
         self.sysid, self.compid = sysid, 1
@@ -91,6 +94,8 @@ class Autopilot:
         self._truth_every = max(1, int(round(self.params.physics_rate_hz / truth_rate_hz)))
         self._pending: list[tuple[float, UdpLink, object]] = []   # delayed messages (sim time)
         self._state = self.fdm.state()
+        self._estimator = EstimatorError(self.params.estimator, seed) if self.params.estimator.enabled else None
+        self._est = self._estimate()
         self._snapshot = None
         self._refused_last = -math.inf
         self._stop = threading.Event()
@@ -181,17 +186,24 @@ class Autopilot:
 
     def _step(self, dt: float) -> None:
         t = self.fdm.t
-        state = self._state
+        state = self._est
         sp, idle = self.cmd.update(t, state)
         thrust = self.ctl.update(state, sp, dt, self.cmd.armed, idle)
         self.fdm.step(thrust)
         self._state = self.fdm.state()
+        if self._estimator is not None:
+            self._estimator.step(dt)
+        self._est = self._estimate()
         self.steps += 1
         if self.steps % self._truth_every == 0:
             self._record(time.time())
         self._flush_pending()
         self._send_events()
         self._send_streams()
+
+    def _estimate(self):
+        """What PX4 flies and reports: the true state, or with the estimator model its estimate."""
+        return self._state if self._estimator is None else self._estimator.estimate(self._state)
 
     def _record(self, stamp: float) -> None:
         s = self._state
@@ -242,7 +254,7 @@ class Autopilot:
         try:
             sp = decode_position_target(msg.coordinate_frame, msg.type_mask, (msg.x, msg.y, msg.z),
                                         (msg.vx, msg.vy, msg.vz), (msg.afx, msg.afy, msg.afz),
-                                        msg.yaw, msg.yaw_rate, float(self._state.euler[2]))
+                                        msg.yaw, msg.yaw_rate, float(self._est.euler[2]))
         except SetpointRefused as why:
             if t - self._refused_last > 0.1:   # PX4 repeats this at the setpoint rate; cap at 10 Hz
                 self._refused_last = t
@@ -258,7 +270,7 @@ class Autopilot:
         c = msg.command
         p = [msg.param1, msg.param2, msg.param3, msg.param4]
         p7 = msg.param7 if msg.get_type() == "COMMAND_LONG" else msg.z
-        t, state = self.fdm.t, self._state
+        t, state = self.fdm.t, self._est
 
         def ack(result, to=link):
             self._send_reply(to, to.mav.command_ack_encode(c, int(result), 0, 0, msg.get_srcSystem(),
@@ -368,7 +380,7 @@ class Autopilot:
 
     def _message(self, link: UdpLink, mid: int):
         """Encode message `mid` from the current state, or None if this autopilot has no such message."""
-        m, s, p, cmd = link.mav, self._state, self.params, self.cmd
+        m, s, p, cmd = link.mav, self._est, self.params, self.cmd
         boot_ms = int(self.fdm.t * 1000) & 0xFFFFFFFF
         lat, lon, alt = self._geodetic(s.pos)
         if mid == 0:

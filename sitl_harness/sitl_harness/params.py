@@ -109,10 +109,24 @@ class CommanderParams:
 
 
 @dataclass(frozen=True)
+class EstimatorParams:
+    """The position error of PX4's EKF2 (estimator.py): off by default (the emulator flies the true
+    state); `sitl_harness run --estimator-error` turns it on. Fitted to 40 real PX4 v1.16 SIH flights
+    (docs/results/px4_estimator_error), NED order."""
+
+    enabled: bool = False
+    bias_mean_ned: tuple = (0.078, -0.058, 0.105)   # m, the same in every flight
+    bias_std_ned: tuple = (0.024, 0.033, 0.038)     # m, flight to flight
+    wander_std_ned: tuple = (0.116, 0.086, 0.20)    # m, Gauss–Markov std
+    wander_tau_s: tuple = (2.0, 2.2, 3.5)           # s, its correlation time
+
+
+@dataclass(frozen=True)
 class Params:
     airframe: Airframe = field(default_factory=Airframe)
     control: ControlParams = field(default_factory=ControlParams)
     commander: CommanderParams = field(default_factory=CommanderParams)
+    estimator: EstimatorParams = field(default_factory=EstimatorParams)
     physics_rate_hz: float = 250.0         # JSBSim and controller step rate
     # Fixed home (PX4 SITL default, Zurich) reported in GPS/GLOBAL_POSITION_INT/HOME_POSITION.
     home_lat_deg: float = 47.397742

@@ -20,7 +20,7 @@ import subprocess
 import sys
 import time
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +83,7 @@ class RunConfig:
     after_death_s: float = 3.0                # keep recording this long after the companion dies
     scene_timeout_s: float = 120.0
     mavlink_signing_key: Path | None = None   # internal autopilot requires MAVLink 2 signing with this key
+    estimator_error: bool = False             # internal autopilot flies and reports PX4's estimate error (estimator.py)
 
 
 def _port_free(port: int, kind=socket.SOCK_DGRAM) -> bool:
@@ -246,17 +247,26 @@ class Runner:
         cfg = self.cfg
         if cfg.autopilot == "internal":
             from .autopilot import Autopilot
+            from .estimator import fitted_summary
             from .mavlink_link import SigningKeyError, load_signing_key
+            from .params import Params
             key = None
             if cfg.mavlink_signing_key is not None:
                 try:
                     key = load_signing_key(cfg.mavlink_signing_key, "--mavlink-signing-key")
                 except SigningKeyError as e:
                     raise RunError(str(e)) from None
-            ap = Autopilot(bind=("127.0.0.1", cfg.autopilot_port), remote=("127.0.0.1", cfg.mavlink_port),
-                           yaw_ned=yaw_enu_to_ned(scene.uav_start_yaw), signing_key=key)
-            self.event("autopilot_started", port=ap.port, remote=cfg.mavlink_port, signing=key is not None)
+            params = Params()
+            if cfg.estimator_error:
+                params = replace(params, estimator=replace(params.estimator, enabled=True))
+            ap = Autopilot(params, bind=("127.0.0.1", cfg.autopilot_port), remote=("127.0.0.1", cfg.mavlink_port),
+                           yaw_ned=yaw_enu_to_ned(scene.uav_start_yaw), signing_key=key,
+                           seed=cfg.seed * 1_000_003 + scene.episode)
+            self.event("autopilot_started", port=ap.port, remote=cfg.mavlink_port, signing=key is not None,
+                       estimator_error=fitted_summary(params.estimator) if cfg.estimator_error else None)
             return ap.start()
+        if cfg.estimator_error:
+            raise RunError("--estimator-error applies to the internal autopilot only (real PX4 has its own estimator)")
         if cfg.mavlink_signing_key is not None:
             raise RunError("--mavlink-signing-key applies to the internal autopilot only "
                            "(a real PX4 keeps its own key: MAV_SIGN_CFG, SETUP_SIGNING)")

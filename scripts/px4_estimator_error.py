@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""How far PX4's position estimate is from the truth, from the logs of real-PX4 sweeps.
+
+For every run folder under each SWEEP/runs/ that holds the companion's flight.mcap (PX4's
+LOCAL_POSITION_NED as the companion received it) and the harness's truth.mcap (SIH's ground truth),
+this script compares the two while the vehicle is above 1.5 m. It first removes the receive lag that
+fits best (0–0.3 s), then prints the estimate − truth error (ENU, m): its bias over the flight, the
+std of the wander about that bias, and the wander's correlation time (where its autocorrelation falls
+below 1/e). sitl_harness/params.py EstimatorParams holds the fit (docs/results/px4_estimator_error).
+
+    .venv/bin/python scripts/px4_estimator_error.py OUT/px4_shipped OUT/px4_shipped_10_19
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_harness"))
+from sitl_harness.faults import read_mcap  # noqa: E402
+
+
+def run_error(run: Path):
+    """(lag s, bias ENU, wander std ENU, correlation time ENU) of one run, or None without logs."""
+    if not (run / "flight.mcap").exists() or not (run / "truth.mcap").exists():
+        return None
+    truth = [json.loads(d) for t, _, d in read_mcap(run / "truth.mcap") if t == "/truth/uav"]
+    est = [json.loads(d) for t, _, d in read_mcap(run / "flight.mcap") if t == "/vehicle/local_position_ned"]
+    first = (run / "companion.log").read_text().splitlines()[0]
+    home = json.loads(first.split("home_enu ")[1].split(", log")[0])
+    ts = np.array([r["stamp"] for r in truth])
+    tp = np.array([r["position"] for r in truth])
+    es = np.array([e["stamp"] for e in est])
+    enu = np.array([[e["y"] + home[0], e["x"] + home[1], -e["z"] + home[2]] for e in est])
+
+    def residual(lag):
+        q = es - lag
+        m = (q > ts[0]) & (q < ts[-1])
+        at = np.stack([np.interp(q[m], ts, tp[:, i]) for i in range(3)], axis=1)
+        up = at[:, 2] > 1.5
+        return q[m][up], (enu[m] - at)[up]
+
+    lag = min(np.arange(0.0, 0.31, 0.02), key=lambda s: float((residual(s)[1][:, :2] ** 2).sum(axis=1).mean()))
+    t, err = residual(lag)
+    grid = np.arange(t[0], t[-1], 0.1)
+    e = np.stack([np.interp(grid, t, err[:, i]) for i in range(3)], axis=1)
+    bias = e.mean(axis=0)
+    d = e - bias
+    taus = []
+    for i in range(3):
+        x = d[:, i]
+        ac = [(x[:-k] * x[k:]).mean() / x.var() for k in range(1, min(200, len(x) - 1))]
+        taus.append(next((k * 0.1 for k, a in enumerate(ac, 1) if a < np.exp(-1)), float("nan")))
+    return lag, bias, d.std(axis=0), np.array(taus)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("sweeps", nargs="+", type=Path, help="folders of real-PX4 sweeps (each with runs/*/)")
+    a = p.parse_args(argv)
+    rows = []
+    print("| run | receive lag (s) | bias E / N / U (m) | wander std E / N / U (m) | correlation time E / N / U (s) |")
+    print("|---|---|---|---|---|")
+    for sweep in a.sweeps:
+        for run in sorted((sweep / "runs").iterdir()):
+            r = run_error(run)
+            if r is None:
+                continue
+            rows.append(r)
+            lag, b, s, tau = r
+            f = lambda v, n=3: " / ".join(f"{x:.{n}f}" for x in v)  # noqa: E731
+            print(f"| {sweep.name}/{run.name} | {lag:.2f} | {f(b)} | {f(s)} | {f(tau, 1)} |")
+    if not rows:
+        print("no run with both flight.mcap and truth.mcap", file=sys.stderr)
+        return 1
+    b = np.array([r[1] for r in rows])
+    s = np.array([r[2] for r in rows])
+    tau = np.array([r[3] for r in rows])
+    print(f"\n{len(rows)} runs. Bias E/N/U mean {np.round(b.mean(0), 3).tolist()} m, std across runs "
+          f"{np.round(b.std(0), 3).tolist()} m; wander std mean {np.round(s.mean(0), 3).tolist()} m; "
+          f"correlation time median {np.round(np.nanmedian(tau, axis=0), 1).tolist()} s.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
