@@ -15,6 +15,9 @@
 //! beyond the plan's own speed there: none where the plan grazes its clearance floor, the full
 //! speed in the open. The profile never falls behind the plan's own timing, so a plan is never slowed
 //! down. Nothing changes while the target is within `beyond_m`.
+//!
+//! Off by default (`catch_up = false`): in the tracked benchmark on seed 7 it followed better and
+//! collided at every lag tried, so it has not been flown (docs/results/fcitl_px4_catch_up).
 use crate::safety::clearance::Clearance;
 use fafp_types::Vec3;
 
