@@ -183,6 +183,8 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
         tracking: a.tracked.then_some(tracking),
         replan_from_plan_within_m: flown.replan_from_plan_within_m,
     };
+    // Each method resolved once (a method file is read here, not per episode).
+    let methods: Vec<(&String, fafp_plan::method::Method)> = a.methods.iter().map(|n| Ok((n, registry::method_with(n, a.noise_scale)?))).collect::<Result<_>>()?;
     let results: Vec<(EpisodeRow, Vec<ContactRow>)> = jobs
         .par_iter()
         .map(|&(g, e)| -> Result<Vec<(EpisodeRow, Vec<ContactRow>)>> {
@@ -192,19 +194,19 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
             let predictor = registry::bench_predictor(&a.predictor)?;
             let clock = WallClock::new();
             let mut out = vec![];
-            for method in &a.methods {
-                let m = registry::method_with(method, a.noise_scale)?;
-                let mut planner = registry::build(&m).with_context(|| format!("method `{method}`"))?;
+            let setup = gr.mission.replan_setup();
+            for (method, m) in &methods {
+                let mut planner = registry::build(m).with_context(|| format!("method `{method}`"))?;
                 // A method's own [shaping], else with --as-flown companion run's [planning]: as it flies.
                 let shaping = m.shaping.or_else(|| a.as_flown.then(|| flown.flight_shaping()));
                 if let Some(s) = &shaping {
-                    s.configure(planner.as_mut(), &gr.mission.replan_setup());
+                    s.configure(planner.as_mut(), &setup);
                 }
                 let trail_guide = (a.trail_guide || shaping.is_some_and(|s| s.trail_guide))
                     .then(|| TrailGuide::new(gr.mission.rollout.dt, scene.uav_radius, gr.mission.rollout.track_tolerance));
                 let opts = RolloutOptions {
                     trail_guide,
-                    shaping: shaping.map(|s| s.shaping(&gr.mission.replan_setup())),
+                    shaping: shaping.map(|s| s.shaping(&setup)),
                     reject_infeasible: shaping.is_some(),
                     replan_from_plan_within_m: shaping.map_or(flown.replan_from_plan_within_m, |s| s.replan_from_plan_within_m),
                     ..opts
@@ -212,11 +214,11 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
                 let res = run_episode(&ctx, &gr.mission, planner.as_mut(), predictor.as_ref(), &clock, opts);
                 let metrics = episode_metrics(&res, gr.mission.rollout.dt, gr.mission.rollout.track_tolerance);
                 let contacts = if a.contacts {
-                    let (geometry, d_safe) = registry::safety_model(method);
+                    let (geometry, d_safe) = m.safety_model();
                     let r = &gr.mission.rollout;
                     diagnose(&res, &ctx.field, r.k_exec, r.check_step, geometry, d_safe)
                         .into_iter()
-                        .map(|c| ContactRow { split: gr.mission.split.as_str().to_string(), group: gr.mission.name.clone(), episode: scene.episode, method: method.clone(), contact: c })
+                        .map(|c| ContactRow { split: gr.mission.split.as_str().to_string(), group: gr.mission.name.clone(), episode: scene.episode, method: (*method).clone(), contact: c })
                         .collect()
                 } else {
                     vec![]
@@ -226,7 +228,7 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
                     group: gr.mission.name.clone(),
                     episode: scene.episode,
                     candidate: scene.candidate,
-                    method: method.clone(),
+                    method: (*method).clone(),
                     metrics,
                     collided: res.collisions.iter().any(|c| *c),
                     planner_failures: res.planner_failures,

@@ -1,10 +1,8 @@
 //! Every planner and predictor the binary can run: methods by preset name or method file
 //! (`fafp_plan::method`), predictors by name (one place to register a new one).
 use anyhow::{anyhow, Context, Result};
-use fafp_plan::flow::rsepss::RsepssConfig;
 use fafp_plan::method::{Method, FLOW};
 use fafp_plan::planners;
-use fafp_plan::safety::clearance::Geometry;
 use fafp_plan::predictor::ConstantVelocityPredictor;
 use fafp_types::planner::Planner;
 use fafp_types::predictor::Predictor;
@@ -29,11 +27,6 @@ pub fn flown_method(cfg: &mut fafp_runtime::config::CompanionConfig) -> Result<M
     }
     m.shaping = Some(cfg.planning.flight_shaping());
     Ok(m)
-}
-
-/// The geometry and clearance a method's safety layer enforces (for `bench --contacts`).
-pub fn safety_model(name: &str) -> (Geometry, f32) {
-    method(name).map(|m| m.safety_model()).unwrap_or((Geometry::default(), RsepssConfig::default().d_safe))
 }
 
 /// A planner by preset name or method file, as the method says.

@@ -101,7 +101,7 @@ impl FlightShaping {
             smooth: SmoothConfig {
                 iterations: self.smooth_iterations,
                 max_shift: self.smooth_max_shift_m,
-                min_clearance: crate::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m,
+                min_clearance: floor,
                 ..Default::default()
             },
         }
