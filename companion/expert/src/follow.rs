@@ -5,8 +5,9 @@
 //! `via_every` steps of the horizon. A geometric planner connects UAV → via-points; the path is
 //! shortcut per leg (so it still visits every via-point), corner-cut as a whole, and timed so the
 //! UAV passes each via-point when the target schedule says so, with the target's own speed profile
-//! in between. Planning keeps `plan_slack` more clearance than the final check, room for the
-//! tracker's corner cutting. All in the world frame, altitude held at the UAV's altitude unless
+//! in between, and catches up with its follow point at the speed limits where it is behind it.
+//! Planning keeps `plan_slack` more clearance than the final check, room for the tracker's corner
+//! cutting. All in the world frame, altitude held at the UAV's altitude unless
 //! `vertical` > 0 (the ID forests are cylinders taller than the altitude band, so the plane loses
 //! nothing there).
 use super::smooth::{chaikin, reduce_vertices, shortcut};
@@ -221,8 +222,16 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
             None => return ExpertPlan::failed(format!("via-point at step {i} blocked")),
         }
     }
-    let spaces: Vec<Space> = points.windows(2).map(|w| leg_space(prob.field, plan_r, w, cfg.box_pad, cfg.vertical, prob)).collect();
-    let Some(legs) = planner.solve_legs(&spaces, &points, rng) else {
+    let mut spaces: Vec<Space> = points.windows(2).map(|w| leg_space(prob.field, plan_r, w, cfg.box_pad, cfg.vertical, prob)).collect();
+    let mut legs = planner.solve_legs(&spaces, &points, rng);
+    // Where a leg's box holds no way through (a gap the target fits but the UAV's clearance does
+    // not), look for one in a box three times as wide before giving up.
+    if legs.is_none() {
+        let wide: Vec<Space> = points.windows(2).map(|w| leg_space(prob.field, plan_r, w, 3.0 * cfg.box_pad, cfg.vertical, prob)).collect();
+        legs = planner.solve_legs(&wide, &points, rng);
+        spaces = wide;
+    }
+    let Some(legs) = legs else {
         return ExpertPlan::failed("no geometric path");
     };
     let searched_legs = legs.iter().filter(|l| l.len() > 2).count();
@@ -254,13 +263,20 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
         s_from = project_from(&path, &points[k + 1], s_from);
         knots.push((i, s_from));
     }
+    // A UAV behind its follow point catches up: the reference is never behind the follow point of
+    // the same step, projected onto this leg of the path. (The schedule alone starts at the UAV,
+    // so an expert that fell behind planned to close the gap only by the next via-point, and
+    // replanning every K_exec steps it never did.)
     let mut s_ref = vec![0.0f32; h + 1];
     for w in knots.windows(2) {
         let ((i0, s0), (i1, s1)) = (w[0], w[1]);
         let span = sigma[i1] - sigma[i0];
+        let mut follow = s0;
         for (i, sr) in s_ref.iter_mut().enumerate().take(i1 + 1).skip(i0) {
             let u = if span > 1e-3 { (sigma[i] - sigma[i0]) / span } else { (i - i0) as f32 / (i1 - i0).max(1) as f32 };
-            *sr = s0 + (s1 - s0) * u;
+            let g = flat(behind(prob.target_path, prob.now + i, cfg.follow_distance));
+            follow = project_from(&path, &g, follow).clamp(s0, s1.max(s0));
+            *sr = (s0 + (s1 - s0) * u).max(follow);
         }
     }
     let waypoints = parameterise(&path, &s_ref, &prob.p0, &prob.v0, &prob.limits);

@@ -19,10 +19,13 @@ pub struct DynLimits {
 
 /// Resampling step of the path for the speed profile (m).
 const DS: f32 = 0.1;
-/// Fractions of the limits the reference may use; the rest is left to the tracker.
+/// Fractions of the limits the reference may use; the rest is left to the tracker, which clamps
+/// to the exact limits. Chosen on the training pool (episode seed 0) by the share of replans at
+/// which the expert's own rollout is within 8 m of the target (docs/TRAINING.md, "The expert on
+/// v2"): 0.6 / 0.5 made it brake into every turn of the v2 forests and lose sprinting targets.
 const SPEED_USE: f32 = 0.95;
-const LATERAL_USE: f32 = 0.6;
-const TANGENTIAL_USE: f32 = 0.5;
+const LATERAL_USE: f32 = 0.9;
+const TANGENTIAL_USE: f32 = 0.8;
 /// Time constants (s) with which progress and position errors are corrected.
 const PROGRESS_TC: f32 = 1.0;
 const TRACK_TC: f32 = 0.4;
