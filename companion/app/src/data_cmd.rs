@@ -62,7 +62,31 @@ pub struct DataArgs {
 struct Tally {
     records: usize,
     success: usize,
+    /// Records whose state has the target within the mission's track tolerance (the STT@8
+    /// radius): how well the rollout that visited these states keeps up with the target.
+    within: usize,
     seconds: f64,
+}
+
+impl Tally {
+    fn add(&mut self, success: bool, within: bool, seconds: f64) {
+        self.records += 1;
+        self.success += success as usize;
+        self.within += within as usize;
+        self.seconds += seconds;
+    }
+
+    fn merge(&mut self, x: &Tally) {
+        self.records += x.records;
+        self.success += x.success;
+        self.within += x.within;
+        self.seconds += x.seconds;
+    }
+}
+
+/// Whether the target (last history sample, ego frame: the UAV at the origin) is within `tol` m.
+fn target_within(history: &[[f32; 3]], tol: f32) -> bool {
+    history.last().is_some_and(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() <= tol)
 }
 
 enum Outcome {
@@ -83,25 +107,24 @@ struct RecordHead {
     planner: String,
     success: bool,
     plan_seconds: f64,
+    target_history: Vec<[f32; 3]>,
 }
 
 /// Tallies of an existing scene file, or None if it is unreadable or misses a planner.
-fn existing(path: &Path, planners: &[PlannerKind]) -> Option<BTreeMap<String, Tally>> {
+fn existing(path: &Path, planners: &[PlannerKind], tol: f32) -> Option<BTreeMap<String, Tally>> {
     let f = std::fs::File::open(path).ok()?;
     let mut t: BTreeMap<String, Tally> = BTreeMap::new();
     for line in std::io::BufReader::new(f).lines() {
         let h: RecordHead = serde_json::from_str(&line.ok()?).ok()?;
-        let e = t.entry(h.planner).or_default();
-        e.records += 1;
-        e.success += h.success as usize;
-        e.seconds += h.plan_seconds;
+        t.entry(h.planner).or_default().add(h.success, target_within(&h.target_history, tol), h.plan_seconds);
     }
     planners.iter().all(|p| t.contains_key(p.name())).then_some(t)
 }
 
 fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig, dir: &Path, driver: Option<&str>, predictor: &str) -> Result<Outcome> {
     let path = dir.join(format!("{}.jsonl", e.id));
-    if let Some(t) = existing(&path, planners) {
+    let tol = m.rollout.track_tolerance;
+    if let Some(t) = existing(&path, planners, tol) {
         return Ok(Outcome::Kept(t));
     }
     let scene = generate_candidate(m, e.candidate).with_context(|| format!("scene {}", e.id))?;
@@ -120,10 +143,7 @@ fn run_scene(e: &Job, m: &Mission, planners: &[PlannerKind], cfg: &ExpertConfig,
         None => planners.iter().flat_map(|&k| expert_episode(&ctx, m, &e.id, k, cfg, &clock)).collect(),
     };
     for rec in records {
-        let t = tally.entry(rec.planner.clone()).or_default();
-        t.records += 1;
-        t.success += rec.success as usize;
-        t.seconds += rec.plan_seconds;
+        tally.entry(rec.planner.clone()).or_default().add(rec.success, target_within(&rec.target_history, tol), rec.plan_seconds);
         serde_json::to_writer(&mut w, &rec)?;
         w.write_all(b"\n")?;
     }
@@ -205,10 +225,7 @@ pub fn run(a: DataArgs) -> Result<()> {
         ids.push(id.clone());
         for (p, x) in t {
             for acc in if fresh { vec![&mut new_t, &mut all_t] } else { vec![&mut all_t] } {
-                let e = acc.entry(p.clone()).or_default();
-                e.records += x.records;
-                e.success += x.success;
-                e.seconds += x.seconds;
+                acc.entry(p.clone()).or_default().merge(x);
             }
         }
     }
@@ -216,7 +233,7 @@ pub fn run(a: DataArgs) -> Result<()> {
     std::fs::write(a.out.join("split.json"), serde_json::to_string_pretty(&split)?).context("writing split.json")?;
     let per_planner: serde_json::Map<String, serde_json::Value> = all_t
         .iter()
-        .map(|(p, t)| (p.clone(), serde_json::json!({ "records": t.records, "success": t.success, "success_rate": t.success as f64 / t.records.max(1) as f64, "mean_plan_seconds": t.seconds / t.records.max(1) as f64 })))
+        .map(|(p, t)| (p.clone(), serde_json::json!({ "records": t.records, "success": t.success, "success_rate": t.success as f64 / t.records.max(1) as f64, "target_within_tolerance": t.within as f64 / t.records.max(1) as f64, "mean_plan_seconds": t.seconds / t.records.max(1) as f64 })))
         .collect();
     let new_records: usize = new_t.values().map(|t| t.records).sum();
     let manifest = serde_json::json!({
@@ -239,10 +256,24 @@ pub fn run(a: DataArgs) -> Result<()> {
 
     println!("expert data in {} — {} scenes ({} kept from an earlier run, {} skipped candidates)", a.out.display(), ids.len(), kept, skipped.len());
     println!("split (seed {SPLIT_SEED}): {} train / {} val / {} test", split.train.len(), split.val.len(), split.test.len());
-    println!("{:<12} {:>8} {:>8} {:>9} {:>12}", "planner", "records", "success", "rate", "mean plan s");
+    // "target near": share of the visited states with the target within the track tolerance.
+    println!("{:<12} {:>8} {:>8} {:>9} {:>12} {:>12}", "planner", "records", "success", "rate", "target near", "mean plan s");
     for (p, t) in &all_t {
-        println!("{:<12} {:>8} {:>8} {:>8.1}% {:>12.4}", p, t.records, t.success, 100.0 * t.success as f64 / t.records.max(1) as f64, t.seconds / t.records.max(1) as f64);
+        let n = t.records.max(1) as f64;
+        println!("{:<12} {:>8} {:>8} {:>8.1}% {:>11.1}% {:>12.4}", p, t.records, t.success, 100.0 * t.success as f64 / n, 100.0 * t.within as f64 / n, t.seconds / n);
     }
     println!("this run: {new_records} new records in {wall:.1} s on {} threads = {:.1} records/s", rayon::current_num_threads(), new_records as f64 / wall.max(1e-9));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::target_within;
+
+    #[test]
+    fn the_target_is_near_within_the_tolerance_of_the_uav_at_the_ego_origin() {
+        assert!(target_within(&[[9.0, 9.0, 0.0], [3.0, 4.0, 0.0]], 5.0), "the last sample counts");
+        assert!(!target_within(&[[3.0, 4.0, 0.0]], 4.99));
+        assert!(!target_within(&[], 8.0), "no history, not near");
+    }
 }
