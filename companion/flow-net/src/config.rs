@@ -35,6 +35,18 @@ pub enum Prior {
     Follow,
 }
 
+/// Which future the gated adapter's horizon-aligned tokens carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AdapterFuture {
+    /// The most confident hypothesis (the default; every network written before this choice).
+    #[default]
+    Top1,
+    /// The confidence-weighted mean of the K hypotheses: the expected future, which on v2 is
+    /// nearer the truth than the most confident hypothesis, the best of four in only ~31 % of records.
+    Mean,
+}
+
 /// Architecture hyper-parameters; stored with the weights (sidecar JSON).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -65,6 +77,9 @@ pub struct Config {
     pub adapter_alpha_max: f32,
     pub adapter_future_dropout: f32,
     pub adapter_prefix: usize,
+    /// The future the adapter reads (absent in older sidecars: the most confident one).
+    #[serde(default)]
+    pub adapter_future: AdapterFuture,
     /// Feature scales (m, m/s, m/s²) applied to the condition inputs.
     pub pos_scale: f32,
     pub vel_scale: f32,
@@ -95,6 +110,7 @@ impl Config {
             adapter_alpha_max: 0.015,
             adapter_future_dropout: 0.05,
             adapter_prefix: 4,
+            adapter_future: AdapterFuture::Top1,
             pos_scale: 10.0,
             vel_scale: 4.0,
             acc_scale: 5.0,

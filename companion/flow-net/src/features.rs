@@ -1,6 +1,6 @@
 //! Raw planner inputs → fixed-size, scaled feature arrays. One function serves training (expert
 //! records) and inference (`PlannerInput`), so the two cannot drift.
-use crate::config::{Config, Prior};
+use crate::config::{AdapterFuture, Config, Prior};
 use crate::error::{FlowNetError, Result};
 use fafp_plan::follow_prior::{follow_prior, lagged_target_path};
 use fafp_plan::planners::FOLLOW_DISTANCE;
@@ -149,10 +149,19 @@ pub fn build(cfg: &Config, raw: &RawCondition) -> Result<CondFeatures> {
         }
     }
     let best = order[0];
+    // The adapter's future: the most confident hypothesis, or the confidence-weighted mean.
+    let adapter_point = |i: usize| -> [f32; 3] {
+        match cfg.adapter_future {
+            AdapterFuture::Top1 => raw.futures[best][i],
+            AdapterFuture::Mean => raw.futures.iter().zip(&probs).fold([0f32; 3], |acc, (f, &p)| {
+                [acc[0] + p * f[i][0], acc[1] + p * f[i][1], acc[2] + p * f[i][2]]
+            }),
+        }
+    };
     let mut aux = Vec::with_capacity(cfg.traj_tokens * aux_dim(cfg));
     for t in 0..cfg.traj_tokens {
         for w in 0..wpt {
-            let q = raw.futures[best][t * wpt + w];
+            let q = adapter_point(t * wpt + w);
             aux.extend_from_slice(&[q[0] / s, q[1] / s, q[2] / s]);
         }
         aux.push(((t * wpt) as f32 + 0.5 * wpt as f32) / span);
@@ -185,4 +194,39 @@ pub fn build(cfg: &Config, raw: &RawCondition) -> Result<CondFeatures> {
         aux,
         reference,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two hypotheses, constant along the horizon: (10, 0, 0) at logit ln 3 and (0, 10, 0) at 0,
+    /// so probabilities 0.75 / 0.25.
+    fn aux_of(future: AdapterFuture) -> Vec<f32> {
+        let cfg = Config { adapter_future: future, ..Config::tiny() };
+        let futures = vec![vec![[10.0, 0.0, 0.0]; cfg.horizon], vec![[0.0, 10.0, 0.0]; cfg.horizon]];
+        let history = vec![[0.0, 0.0, 0.0]; cfg.history];
+        let raw = RawCondition {
+            uav: [[0.0; 3]; 3],
+            band: [-1.0, 1.0, 0.0],
+            max_speed: 4.0,
+            max_accel: 5.0,
+            dt: cfg.dt,
+            history: &history,
+            obstacles: &[],
+            futures: &futures,
+            logits: &[3f32.ln(), 0.0],
+        };
+        build(&cfg, &raw).expect("features").aux
+    }
+
+    #[test]
+    fn the_adapter_reads_the_most_confident_future_or_the_weighted_mean() {
+        let s = Config::tiny().pos_scale;
+        let top1 = aux_of(AdapterFuture::Top1);
+        assert!((top1[0] - 10.0 / s).abs() < 1e-6 && top1[1].abs() < 1e-6, "{:?}", &top1[..3]);
+        let mean = aux_of(AdapterFuture::Mean);
+        assert!((mean[0] - 7.5 / s).abs() < 1e-5 && (mean[1] - 2.5 / s).abs() < 1e-5, "{:?}", &mean[..3]);
+        assert_eq!(top1.len(), mean.len());
+    }
 }

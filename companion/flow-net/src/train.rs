@@ -4,7 +4,7 @@
 //! checkpoints (weights + optimizer moments + state), and a wall-clock budget.
 use crate::batch::{cond_batch, target_batch};
 use crate::checkpoint::{read_sidecar, Model};
-use crate::config::{Config, NormStats, Variant};
+use crate::config::{AdapterFuture, Config, NormStats, Variant};
 use crate::data::{load_split, Sample};
 use crate::error::{io_err, FlowNetError, Result};
 use crate::model::is_adapter_param;
@@ -94,6 +94,10 @@ pub struct TrainConfig {
     /// `constant-velocity`): the caller resolves the name and passes the predictor to [`run`].
     #[serde(default = "d_predictor")]
     pub predictor: String,
+    /// Adapter stage: the future the adapter reads (default: the most confident hypothesis);
+    /// stored in the adapter's config, so inference builds the same features.
+    #[serde(default)]
+    pub adapter_future: Option<AdapterFuture>,
 }
 
 fn d_predictor() -> String {
@@ -362,7 +366,13 @@ pub fn build_model(
 /// The model config a stage trains (adapter: the base's, so features match).
 pub fn stage_config(tc: &TrainConfig, stage: Stage) -> Result<Config> {
     match (stage, &tc.base_weights) {
-        (Stage::Adapter, Some(b)) => Ok(read_sidecar(b)?.config),
+        (Stage::Adapter, Some(b)) => {
+            let mut cfg = read_sidecar(b)?.config;
+            if let Some(f) = tc.adapter_future {
+                cfg.adapter_future = f;
+            }
+            Ok(cfg)
+        }
         _ => Config::preset(tc.preset.as_deref().unwrap_or("compact")),
     }
 }
