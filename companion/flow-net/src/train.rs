@@ -356,7 +356,8 @@ pub fn build_model(
                     side.variant.as_str()
                 )));
             }
-            let model = Model::fresh(&side.config, Variant::Adapter, side.norm)?;
+            // `cfg` is the base's config with the adapter's own choices (`stage_config`).
+            let model = Model::fresh(cfg, Variant::Adapter, side.norm)?;
             model.load_tensors(base, Some(&|n: &str| !is_adapter_param(n)))?;
             Ok(model)
         }
