@@ -19,7 +19,12 @@ import numpy as np
 
 from .runner import RTF_WARN
 
-MISSIONS = {"ID": "mission_configs/fcitl_id_forest_medium.toml", "OOD": "mission_configs/fcitl_ood_combined_wall.toml"}
+# The FCITL missions per benchmark version: v1 (what every flight figure so far was flown on) and v2.
+SUITES = {
+    "v1": {"ID": "mission_configs/fcitl_id_forest_medium.toml", "OOD": "mission_configs/fcitl_ood_combined_wall.toml"},
+    "v2": {"ID": "mission_configs/fcitl_v2_id_forest_medium.toml", "OOD": "mission_configs/fcitl_v2_ood_combined_wall.toml"},
+}
+MISSIONS = SUITES["v1"]
 # (key in result metrics, column title); CR here is the per-run hard-collision indicator, as the paper's PX4 table.
 METRICS = [("reference_rmse_m", "Ref. RMSE"), ("target_rmse_m", "Target RMSE"), ("cr", "CR"), ("stt@8", "STT@8"), ("str@8", "STR@8")]
 PAPER = {  # Table "Statistical stability for the PX4 flight-controller-in-the-loop validation" (means)
@@ -48,12 +53,12 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
     return json.loads(res.read_text()) if res.exists() else {"status": "error", "message": "no result.json"}
 
 
-def reseeded_missions(root: Path, out: Path, seed: int) -> dict[str, Path]:
+def reseeded_missions(root: Path, out: Path, seed: int, suite: dict[str, str] = MISSIONS) -> dict[str, Path]:
     """The FCITL missions with `episode_seed = seed`, written under OUT/missions/: the same scene
     families, other scenes (the mission's name, hence the vehicle limits `companion run` reads, stay)."""
     paths = {}
     (out / "missions").mkdir(parents=True, exist_ok=True)
-    for split, rel in MISSIONS.items():
+    for split, rel in suite.items():
         text = (root / rel).read_text()
         lines = [f"episode_seed = {seed}" if ln.split("=")[0].strip() == "episode_seed" else ln for ln in text.splitlines()]
         if f"episode_seed = {seed}" not in lines:
@@ -195,6 +200,9 @@ def main(argv=None) -> int:
                    help="start both splits at this episode (K..K+N-1), e.g. to fly episodes no setting was chosen on")
     p.add_argument("--episode-seed", type=int, default=None,
                    help="fly the missions' scenes from this episode seed instead of theirs (123): scenes no setting was chosen on")
+    p.add_argument("--benchmark", choices=sorted(SUITES), default="v1",
+                   help="which FCITL missions: v1 (fcitl_id_forest_medium, fcitl_ood_combined_wall; every flight figure so far) "
+                        "or v2 (fcitl_v2_*: benchmark v2's agile targets, spread starts and forward lidar)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
     a = p.parse_args(argv)
     a.run_arg = autopilot_run_args(a) + a.run_arg
@@ -203,13 +211,14 @@ def main(argv=None) -> int:
     jobs = [("ID", e) for e in range(k0, k0 + a.id)] + [("OOD", e) for e in range(k0, k0 + a.ood)]
     results: dict[str, list[dict]] = {"ID": [], "OOD": []}
     companion = str(Path(a.companion).resolve())
-    missions = reseeded_missions(root, a.out, a.episode_seed) if a.episode_seed is not None else None
+    suite = SUITES[a.benchmark]
+    missions = reseeded_missions(root, a.out, a.episode_seed, suite) if a.episode_seed is not None else {s: root / rel for s, rel in suite.items()}
     for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg, missions=missions),
                                   lambda j: f"{j[0]} ep {j[1]}"):
         results[split].append(r)
     table = aggregate(results)
     a.out.mkdir(parents=True, exist_ok=True)
-    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg, "episodes": {"first": k0, "id": a.id, "ood": a.ood, "episode_seed": a.episode_seed}}, indent=2))
+    (a.out / "fcitl_table.json").write_text(json.dumps({"ours": table, "paper": PAPER, "run_args": a.run_arg, "episodes": {"first": k0, "id": a.id, "ood": a.ood, "episode_seed": a.episode_seed}, "benchmark": a.benchmark}, indent=2))
     (a.out / "fcitl_table.md").write_text(markdown(table))
     chart(table, a.out / "fcitl_bars.png")
     print(markdown(table))
