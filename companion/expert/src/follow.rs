@@ -222,14 +222,14 @@ pub fn plan_follow(prob: &FollowProblem, cfg: &ExpertConfig, planner: &mut dyn G
             None => return ExpertPlan::failed(format!("via-point at step {i} blocked")),
         }
     }
-    let mut spaces: Vec<Space> = points.windows(2).map(|w| leg_space(prob.field, plan_r, w, cfg.box_pad, cfg.vertical, prob)).collect();
+    let leg_spaces = |pad: f32| -> Vec<Space> { points.windows(2).map(|w| leg_space(prob.field, plan_r, w, pad, cfg.vertical, prob)).collect() };
+    let mut spaces = leg_spaces(cfg.box_pad);
     let mut legs = planner.solve_legs(&spaces, &points, rng);
     // Where a leg's box holds no way through (a gap the target fits but the UAV's clearance does
     // not), look for one in a box three times as wide before giving up.
     if legs.is_none() {
-        let wide: Vec<Space> = points.windows(2).map(|w| leg_space(prob.field, plan_r, w, 3.0 * cfg.box_pad, cfg.vertical, prob)).collect();
-        legs = planner.solve_legs(&wide, &points, rng);
-        spaces = wide;
+        spaces = leg_spaces(3.0 * cfg.box_pad);
+        legs = planner.solve_legs(&spaces, &points, rng);
     }
     let Some(legs) = legs else {
         return ExpertPlan::failed("no geometric path");
