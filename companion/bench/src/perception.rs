@@ -5,6 +5,7 @@
 use crate::geometry::ObstacleField;
 use crate::mission::{Mission, Sensing, SensingModel};
 use fafp_plan::local_points::PointIndex;
+use fafp_types::planner::SensorView;
 use fafp_types::Vec3;
 use std::collections::VecDeque;
 
@@ -52,8 +53,8 @@ pub fn lidar_scan(field: &ObstacleField, origin: &Vec3, yaw: f32, sensing: &Sens
 pub struct Sensor {
     sensing: Sensing,
     range: f32,
-    /// (time, hit points as PointIndex takes them).
-    scans: VecDeque<(f32, Vec<[f32; 3]>)>,
+    /// (time, the scan's field of view, hit points as PointIndex takes them).
+    scans: VecDeque<(f32, SensorView, Vec<[f32; 3]>)>,
     current: Option<PointIndex>,
 }
 
@@ -69,14 +70,20 @@ impl Sensor {
             SensingModel::AllRound => cloud,
             SensingModel::Lidar => {
                 let scan = lidar_scan(field, origin, yaw, &self.sensing, self.range);
-                self.scans.push_back((t, scan.iter().map(|p| [p.x, p.y, p.z]).collect()));
-                while self.scans.front().is_some_and(|(s, _)| t - s > self.sensing.memory_s + 1e-4) {
+                let view = SensorView { origin: *origin, heading: yaw, half_fov: 0.5 * self.sensing.hfov_deg.to_radians(), range: self.range };
+                self.scans.push_back((t, view, scan.iter().map(|p| [p.x, p.y, p.z]).collect()));
+                while self.scans.front().is_some_and(|(s, _, _)| t - s > self.sensing.memory_s + 1e-4) {
                     self.scans.pop_front();
                 }
-                let pts: Vec<[f32; 3]> = self.scans.iter().flat_map(|(_, s)| s.iter().copied()).collect();
+                let pts: Vec<[f32; 3]> = self.scans.iter().flat_map(|(_, _, s)| s.iter().copied()).collect();
                 self.current.insert(PointIndex::new(&pts))
             }
         }
+    }
+
+    /// The fields of view of the remembered scans (world frame); none for the all-round model.
+    pub fn views(&self) -> Vec<SensorView> {
+        self.scans.iter().map(|(_, v, _)| *v).collect()
     }
 }
 
@@ -120,6 +127,9 @@ mod tests {
         // 0.8 s later, facing back: both trees are in memory.
         let both = s.sense(&cloud, &field, 0.8, &o, std::f32::consts::PI).within(&o, 8.0);
         assert!(both.iter().any(|p| p.x > 0.0) && both.iter().any(|p| p.x < 0.0) && both.len() > n_front);
+        let headings: Vec<f32> = s.views().iter().map(|v| v.heading).collect();
+        assert_eq!(headings, vec![0.0, std::f32::consts::PI]);
+        assert!(s.views().iter().all(|v| (v.half_fov - 45f32.to_radians()).abs() < 1e-6 && v.range == 8.0));
         // 1.6 s: the first scan is forgotten.
         let later = s.sense(&cloud, &field, 1.6, &o, std::f32::consts::PI).within(&o, 8.0);
         assert!(later.iter().all(|p| p.x < 0.0), "a scan older than memory_s was kept");
@@ -127,5 +137,6 @@ mod tests {
         let mut all = Sensor::new(&Mission::from_toml(crate::mission::MINIMAL).unwrap());
         let full = PointIndex::new(&[[1.0, 0.0, 2.5]]);
         assert_eq!(all.sense(&full, &field, 0.0, &o, 0.0).within(&o, 8.0).len(), 1);
+        assert!(all.views().is_empty());
     }
 }

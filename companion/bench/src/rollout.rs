@@ -173,6 +173,7 @@ pub fn run_episode(
         let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
         let start = if tracker.is_some() { fafp_plan::execution::start_state(uav, planned, opts.replan_from_plan_within_m) } else { uav };
         let (obs, _) = observe_guided(&setup, &start, yaw, &trail_world, cloud, opts.trail_guide.as_ref());
+        let obs = obs.with_views(&sensor.views());
         let frame = obs.frame;
         yaw = frame.yaw;
         let oracle = opts.oracle_futures.then(|| OracleFutures((1..=r.horizon).map(|k| frame.point_to_ego(&track.pos(i_now + k))).collect()));

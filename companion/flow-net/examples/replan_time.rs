@@ -58,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let fut = pred.predict(&PredictorInput {
                 target_history: &hist,
                 obstacles: &obs,
+                views: &[],
                 uav,
                 dt: r.dt,
                 horizon: 64,
@@ -69,6 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 uav,
                 target_history: &hist,
                 obstacles: &obs,
+                views: &[],
                 futures: &fut,
                 dt: r.dt,
                 horizon: 64,

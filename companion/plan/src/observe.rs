@@ -5,7 +5,7 @@ use crate::local_points::{local_obstacles, PointIndex};
 use crate::trail_guide::{self, TrailGuide};
 use fafp_types::ego::EgoFrame;
 use fafp_types::error::Result;
-use fafp_types::planner::{validate_plan, Planner, PlannerInput};
+use fafp_types::planner::{validate_plan, Planner, PlannerInput, SensorView};
 use fafp_types::vehicle::{Limits, UavState};
 use fafp_types::predictor::{Predictor, PredictorInput};
 use fafp_types::protocol::ReplanSetup;
@@ -19,8 +19,19 @@ pub struct Observation {
     pub history: Vec<Vec3>,
     /// Local obstacle points (≤ M), cropped to R_obs and farthest-point sampled.
     pub obstacles: Vec<Vec3>,
+    /// The fields of view the obstacle points were scanned in (empty: all-round or unknown).
+    pub views: Vec<SensorView>,
     pub uav: UavState,
     pub limits: Limits,
+}
+
+impl Observation {
+    /// The observation with the scans' fields of view (world frame) it was sensed in.
+    pub fn with_views(mut self, views_world: &[SensorView]) -> Self {
+        let f = self.frame;
+        self.views = views_world.iter().map(|v| SensorView { origin: f.point_to_ego(&v.origin), heading: v.heading - f.yaw, ..*v }).collect();
+        self
+    }
 }
 
 /// Build the planner's observation: ego frame at the UAV facing the newest target sample (keeping
@@ -40,7 +51,7 @@ pub fn observe(setup: &ReplanSetup, uav: &UavState, yaw: f32, target_history_wor
         z_max: setup.altitude_band[1] - uav.position.z,
         altitude: setup.altitude - uav.position.z,
     };
-    Observation { frame, history, obstacles, uav: uav_ego, limits }
+    Observation { frame, history, obstacles, views: vec![], uav: uav_ego, limits }
 }
 
 /// [`observe`] with the trail guide. `trail_world` is the target's trail in the world frame (oldest
@@ -85,6 +96,7 @@ pub fn predict_and_plan(
             uav: obs.uav,
             target_history: &obs.history,
             obstacles: &obs.obstacles,
+            views: &obs.views,
             futures: &futures,
             dt: r.dt,
             horizon: r.horizon,

@@ -7,6 +7,20 @@ use crate::ego::EgoFrame;
 use crate::vehicle::{Limits, UavState};
 use crate::Vec3;
 
+/// One obstacle scan's horizontal field of view: where the sensor was and which way it faced (in
+/// the frame of the points it is used with), its half-angle and range. Space inside no remembered
+/// view has not been looked at, so the scans cannot show what is there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorView {
+    pub origin: Vec3,
+    /// Heading of the view's axis (rad, about +z from +x).
+    pub heading: f32,
+    /// Half the horizontal field of view (rad); ≥ π is all-round.
+    pub half_fov: f32,
+    /// Range (m).
+    pub range: f32,
+}
+
 /// What a planner sees at one replan. All vectors in the ego frame.
 pub struct PlannerInput<'a> {
     pub frame: EgoFrame,
@@ -15,6 +29,9 @@ pub struct PlannerInput<'a> {
     pub target_history: &'a [Vec3],
     /// Local obstacle points (≤ M).
     pub obstacles: &'a [Vec3],
+    /// The fields of view the obstacle points were scanned in (empty: unknown, or all-round sensing
+    /// that sees everything within R_obs).
+    pub views: &'a [SensorView],
     pub futures: &'a TargetFutures,
     pub dt: f32,
     pub horizon: usize,

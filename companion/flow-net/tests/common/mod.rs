@@ -80,6 +80,7 @@ pub fn sample(cfg: &Config, seed: u64) -> Sample {
         dt: 0.2,
         history: &hist,
         obstacles: &obs,
+        views: &[],
         futures: &fut,
         logits: &s.futures.logits,
     };
@@ -108,6 +109,7 @@ pub fn input<'a>(s: &'a Scenario, seed: u64) -> PlannerInput<'a> {
         },
         target_history: &s.history,
         obstacles: &s.obstacles,
+        views: &[],
         futures: &s.futures,
         dt: 0.2,
         horizon: 64,

@@ -74,6 +74,12 @@ pub struct RsepssConfig {
     /// such a plan; `bench --as-flown`). The Laplacian smoothing pass after it (weight 0.05) is not
     /// bounded. Our extension.
     pub max_step: Option<f32>,
+    /// Unseen space is not free: with the planner given the fields of view its obstacle points
+    /// were scanned in, every mechanism of this layer (repair, guard) also measures clearance to the
+    /// edge of seen space, offset so that d_safe keeps a point this far (m) inside it
+    /// ([`crate::safety::seen_space`]). `None`, or no views given (all-round sensing): obstacles
+    /// only (the paper). Our extension.
+    pub unseen_margin: Option<f32>,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -82,7 +88,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false, max_step: None }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false, max_step: None, unseen_margin: None }
     }
 }
 
@@ -135,6 +141,12 @@ impl RsepssConfig {
         nonneg("smooth_weight", self.smooth_weight)?;
         if let Some(g) = self.guard {
             pos("guard", g)?;
+        }
+        if let Some(m) = self.unseen_margin {
+            nonneg("unseen_margin", m)?;
+            if m > self.d_safe {
+                return Err(("unseen_margin", format!("must be at most d_safe ({}), got {m}", self.d_safe)));
+            }
         }
         if let Some(m) = self.max_step {
             pos("max_step", m)?;

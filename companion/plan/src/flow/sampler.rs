@@ -19,8 +19,11 @@
 //! Single-constraint QPs have the closed form v' = v + max(0, −(a·v + b))/‖a‖²·a with a = ∇h.
 //!
 //! Every safety mechanism measures clearance against the same [`Geometry`], built once per replan
-//! from the shared obstacle samples (default: the cylinders fitted to them, see `clearance.rs`).
+//! from the shared obstacle samples (default: the cylinders fitted to them, see `clearance.rs`);
+//! RSEPSS with `unseen_margin` adds the edge of the space the given views have seen
+//! (`safety::seen_space`).
 use crate::safety::clearance::{build, Clearance, Geometry};
+use crate::safety::seen_space::SeenSpace;
 use super::prefix_guard::guard_prefix;
 use super::rsepss::{rsepss_with, RsepssConfig};
 use super::Denoiser;
@@ -196,8 +199,17 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
         return Err(fafp_types::error::CoreError::InvalidInput("sampler: non-finite obstacle point".into()));
     }
     let model = build(obs, -input.frame.origin.z, cfg.geometry);
-    let obs = model.as_ref();
     let anchor = input.uav.position;
+    let seen = match cfg.safety {
+        Safety::Embedded(r) | Safety::PostHoc(r) if !input.views.is_empty() => {
+            r.unseen_margin.map(|m| SeenSpace { inner: model.as_ref(), views: input.views, vehicle: anchor, margin: m, offset: r.d_safe - m })
+        }
+        _ => None,
+    };
+    let obs: &dyn Clearance = match &seen {
+        Some(s) => s,
+        None => model.as_ref(),
+    };
     if let Safety::SafeFlowMatcher(c) = cfg.safety {
         // Prediction from noise, then vanishing-time-scaled corrections under the robust barrier.
         x = den.predict_clean(&x, 0.0)?;
@@ -327,6 +339,7 @@ mod tests {
             uav: UavState::default(),
             target_history: &hist,
             obstacles: obs,
+            views: &[],
             futures: &fut,
             dt: 0.2,
             horizon: 64,
