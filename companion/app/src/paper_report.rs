@@ -32,7 +32,8 @@ fn display_name(m: &str) -> &str {
         "follow-prior" => "follow prior (obstacle-blind; flow normalisation centre)",
         "ours-points" => "ours, clearance to raw obstacle samples (geometry ablation)",
         "ours-capsules" => "ours, clearance to capsule tiles (geometry ablation)",
-        "ours-paper" => "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves or prefix guard)",
+        "ours-paper" => "ours with the paper's point-only RSEPSS (no segment scoring, spreading, paired moves, prefix guard or unseen-space margin)",
+        "ours-unseen-free" => "ours with unseen space counted free (obstacles only)",
         "ours-unguarded" => "ours without the executable-prefix guard",
         "ours-hold" => "ours with the prefix guard on the final trajectory only, holding instead of turning round",
         other => other,
@@ -281,6 +282,12 @@ fn claims(out: &Path, r: &Results, version: Version) -> Result<String> {
         if r.have(s, &["ours", "ours-unguarded"]) {
             claim(format!("(ours, not the paper's) {u}: the executable-prefix guard lowers CR vs ours without it."), Some(g("ours", "CR") < g("ours-unguarded", "CR")));
         }
+        if r.have(s, &["ours", "ours-unseen-free"]) {
+            claim(
+                format!("(ours, not the paper's) {u}: keeping the executable prefix inside seen space (chosen on seed 7) lowers CR vs counting unseen space free."),
+                Some(g("ours", "CR") < g("ours-unseen-free", "CR")),
+            );
+        }
         if r.have(s, &["ours", "ours-hold"]) {
             claim(
                 format!("(ours, not the paper's) {u}: turning stopped prefix segments round obstacles (chosen on seed 7) raises STT@8 over holding without raising CR."),
@@ -343,11 +350,12 @@ mod tests {
         }
         write(&dir, Version::V1).unwrap();
         for f in ["tables.md", "claims.md"] {
-            // Two variants were relabelled after that run (their labels named the history, not the variant).
+            // Labels changed after that run: two named the history, not the variant; the paper's RSEPSS now lists one more extension it lacks.
             let want = std::fs::read_to_string(src.join(f))
                 .unwrap()
                 .replace("(geometry ablation; the default in sessions 4–7)", "(geometry ablation)")
-                .replace("a prefix guard that holds instead of turning round (ours in sessions 7–8)", "the prefix guard on the final trajectory only, holding instead of turning round");
+                .replace("a prefix guard that holds instead of turning round (ours in sessions 7–8)", "the prefix guard on the final trajectory only, holding instead of turning round")
+                .replace("paired moves or prefix guard)", "paired moves, prefix guard or unseen-space margin)");
             let got = std::fs::read_to_string(dir.join(f)).unwrap();
             assert_eq!(got, want, "{f} differs");
         }

@@ -10,12 +10,12 @@ use crate::plot::plot_mission;
 use anyhow::{Context, Result};
 
 /// Methods of the main comparison: the four of the paper, the ablation variants (with ours'
-/// RSEPSS ablations `ours-paper`, `ours-unguarded` and `ours-hold` and obstacle-geometry ablations
+/// RSEPSS ablations `ours-paper`, `ours-unguarded`, `ours-hold` and `ours-unseen-free` and obstacle-geometry ablations
 /// `ours-points` and `ours-capsules`), and two references (the obstacle-blind follow prior and the
 /// naive direct chase).
-pub const MAIN_METHODS: [&str; 15] = [
-    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-hold", "ours-points",
-    "ours-capsules", "follow-prior", "direct-chase",
+pub const MAIN_METHODS: [&str; 16] = [
+    "safeflow", "safeflowmatcher", "future-mpc", "ours", "flow-base", "flow-adapter", "flow-vpred", "flow-posthoc", "ours-paper", "ours-unguarded", "ours-hold", "ours-unseen-free",
+    "ours-points", "ours-capsules", "follow-prior", "direct-chase",
 ];
 const FOUR: [&str; 4] = ["safeflow", "safeflowmatcher", "future-mpc", "ours"];
 

@@ -58,7 +58,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let fut = pred.predict(&PredictorInput {
                 target_history: &hist,
                 obstacles: &obs,
-                views: &[],
                 uav,
                 dt: r.dt,
                 horizon: 64,

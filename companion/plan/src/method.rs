@@ -79,7 +79,7 @@ pub struct Method {
 const SAFE_FLOW_BASES: [&str; 4] = ["ours", "flow-posthoc", "safeflow", "safeflowmatcher"];
 
 /// The RSEPSS ablations of `ours` and `flow-posthoc`: (suffix, settings).
-fn rsepss_variants() -> [(&'static str, RsepssConfig); 6] {
+fn rsepss_variants() -> [(&'static str, RsepssConfig); 7] {
     [
         ("paper", RsepssConfig::default()),
         ("segments", RsepssConfig::segment_aware()),
@@ -87,6 +87,7 @@ fn rsepss_variants() -> [(&'static str, RsepssConfig); 6] {
         ("segspread", RsepssConfig::segments_spread()),
         ("unguarded", RsepssConfig::unguarded()),
         ("hold", RsepssConfig::final_holding_guard()),
+        ("unseen-free", RsepssConfig::unseen_free()),
     ]
 }
 
@@ -155,7 +156,8 @@ impl Method {
     /// - `<safe flow>-points` / `-capsules`: against the raw samples / capsule tiles;
     /// - `ours-` / `flow-posthoc-` `paper` (the paper's point-only RSEPSS), `segments`, `spread`,
     ///   `segspread` (one or two of our extensions), `unguarded` (all but the prefix guard), `hold`
-    ///   (the guard on the final trajectory only, holding instead of turning).
+    ///   (the guard on the final trajectory only, holding instead of turning), `unseen-free` (unseen
+    ///   space counted free: obstacles only).
     pub fn preset(name: &str) -> Option<Method> {
         presets().into_iter().find(|(n, _)| n == name).map(|(_, m)| m)
     }
@@ -245,7 +247,7 @@ mod tests {
     #[test]
     fn every_preset_builds_and_round_trips_through_toml() {
         let names = Method::preset_names();
-        assert_eq!(names.len(), 6 + 4 * 3 + 2 * 6, "{names:?}");
+        assert_eq!(names.len(), 6 + 4 * 3 + 2 * 7, "{names:?}");
         for n in &names {
             let m = Method::preset(n).unwrap_or_else(|| panic!("preset `{n}`"));
             m.validate().unwrap_or_else(|e| panic!("preset `{n}`: {e}"));
@@ -266,6 +268,7 @@ mod tests {
         assert_eq!(Method::preset("flow-posthoc-paper").unwrap().sampler().unwrap().safety, Safety::PostHoc(RsepssConfig::default()));
         assert_eq!(Method::preset("safeflow-capsules").unwrap().sampler().unwrap().geometry, Geometry::Capsules);
         assert_eq!(Method::preset("ours-hold").unwrap().sampler().unwrap().safety, Safety::Embedded(RsepssConfig::final_holding_guard()));
+        assert_eq!(Method::preset("ours-unseen-free").unwrap().sampler().unwrap().safety, Safety::Embedded(RsepssConfig { unseen_margin: None, ..RsepssConfig::ours() }));
         assert_eq!(Method::preset("flow-vpred").unwrap().network, Some(Network::Vpred));
         assert_eq!(Method::preset("flow-vpred").unwrap().sampler().unwrap().safety, Safety::None);
         assert_eq!(Method::preset("future-mpc").unwrap().sampler(), None);

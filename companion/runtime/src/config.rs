@@ -302,6 +302,14 @@ pub struct InputsCfg {
     /// space is a valid observation and keeps the lidar input fresh.
     #[serde(default)]
     pub reject_empty_clouds: bool,
+    /// The lidar's horizontal field of view (deg), centred on the heading of each cloud's pose: the
+    /// planner is given each recent cloud's view and a method with `unseen_margin` (`ours`) keeps
+    /// its executable prefix inside them. 0 = unknown (no views: unseen space counts free).
+    #[serde(default = "d_lidar_hfov")]
+    pub lidar_hfov_deg: f32,
+    /// The lidar's range (m): how far each view reaches.
+    #[serde(default = "d_lidar_range")]
+    pub lidar_range_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -551,6 +559,8 @@ fn d_cp_velocity_gain() -> f32 { 1.8 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
+fn d_lidar_hfov() -> f32 { 90.0 }
+fn d_lidar_range() -> f32 { 8.0 }
 fn d_max_points() -> usize { 200_000 }
 fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
@@ -736,6 +746,10 @@ impl CompanionConfig {
         pos("inputs.target_stale_s", self.inputs.target_stale_s)?;
         pos("inputs.lidar_stale_s", self.inputs.lidar_stale_s)?;
         pos("inputs.point_buffer_s", self.inputs.point_buffer_s)?;
+        if !(0.0..=360.0).contains(&self.inputs.lidar_hfov_deg) {
+            return Err(field_err("inputs.lidar_hfov_deg", "must be in [0, 360] deg (0 = unknown)"));
+        }
+        pos("inputs.lidar_range_m", self.inputs.lidar_range_m as f64)?;
         nonneg("inputs.max_future_s", self.inputs.max_future_s)?;
         if self.inputs.max_cloud_points == 0 {
             return Err(field_err("inputs.max_cloud_points", "must be ≥ 1"));
@@ -804,6 +818,8 @@ mod tests {
             ("[collision_prevention]\nrange_m = 0.1\n", "collision_prevention.range_m"),
             ("[collision_prevention]\nmemory_s = 0.0\n", "collision_prevention.memory_s"),
             ("[collision_prevention]\nsensor_hfov_deg = 400.0\n", "collision_prevention.sensor_hfov_deg"),
+            ("[inputs]\nlidar_hfov_deg = -1.0\n", "inputs.lidar_hfov_deg"),
+            ("[inputs]\nlidar_range_m = 0.0\n", "inputs.lidar_range_m"),
             ("[collision_prevention]\nsensor_range_m = 0.0\n", "collision_prevention.sensor_range_m"),
         ] {
             let e = CompanionConfig::from_toml(toml).unwrap_err();

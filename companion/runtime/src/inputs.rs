@@ -7,6 +7,7 @@ use crate::codec::cloud::{decode_cloud, CloudObs};
 use crate::codec::track::{decode_track, TrackObs};
 use crate::codec::{Reject, RejectLog, StampGate};
 use crate::config::InputsCfg;
+use fafp_types::planner::SensorView;
 use fafp_types::Vec3;
 use serde::Serialize;
 use std::collections::VecDeque;
@@ -200,6 +201,17 @@ impl InputStore {
     /// within `window_s` of `now`: what collision prevention counts as seen.
     pub fn scan_poses(&self, now: f64, window_s: f64) -> Vec<(Vec3, f32)> {
         self.clouds.iter().filter(|c| now - c.stamp <= window_s).map(|c| (c.sensor, c.heading)).collect()
+    }
+
+    /// The fields of view (world frame) of the clouds the planner's points come from (measured within
+    /// `point_buffer_s` of `now`), with the configured `lidar_hfov_deg` and `lidar_range_m`; none when
+    /// the field of view is unknown (0).
+    pub fn recent_views(&self, now: f64) -> Vec<SensorView> {
+        if self.cfg.lidar_hfov_deg <= 0.0 {
+            return vec![];
+        }
+        let (half_fov, range) = (0.5 * self.cfg.lidar_hfov_deg.to_radians(), self.cfg.lidar_range_m);
+        self.scan_poses(now, self.cfg.point_buffer_s).into_iter().map(|(origin, heading)| SensorView { origin, heading, half_fov, range }).collect()
     }
 
     /// World points from clouds measured within `point_buffer_s` of `now`.

@@ -13,7 +13,7 @@ use crate::timed_plan::TimedPlan;
 use fafp_types::protocol::ReplanSetup;
 use fafp_plan::local_points::PointIndex;
 use fafp_plan::observe::{observe_guided, predict_and_plan};
-use fafp_types::planner::Planner;
+use fafp_types::planner::{Planner, SensorView};
 use fafp_types::vehicle::UavState;
 use fafp_types::predictor::Predictor;
 use fafp_plan::trail_guide::TrailGuide;
@@ -114,11 +114,13 @@ pub fn due(since_last: Option<f64>, have_valid_plan: bool, period: f64, min_peri
 
 /// What one replan is given, as the loop reads it from the shared state (and `companion replay`
 /// from a flight log): the target's world-frame history (oldest first, the trail guide's samples
-/// included), the perceived obstacle points, the vehicle's measured state and heading, and the
+/// included), the perceived obstacle points and the views they were scanned in, the vehicle's measured state and heading, and the
 /// current plan's state at this time, if a plan is being flown.
 pub struct ReplanInput<'a> {
     pub history: &'a [Vec3],
     pub points: &'a [[f32; 3]],
+    /// The fields of view the points were scanned in (world frame; empty: unknown).
+    pub views: &'a [SensorView],
     pub measured: UavState,
     pub yaw: f32,
     pub planned: Option<UavState>,
@@ -141,6 +143,7 @@ pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
     let uav = start_state(input.measured, input.planned, p.replan_from_plan_within_m);
     let index = PointIndex::new(input.points);
     let (obs, guide_back) = observe_guided(&p.setup, &uav, input.yaw, input.history, &index, p.trail_guide.as_ref());
+    let obs = obs.with_views(input.views);
     let started = Instant::now();
     let result = predict_and_plan(&p.setup, &obs, p.planner.as_mut(), p.predictor.as_ref(), input.replan_index, 0.0);
     let latency_s = started.elapsed().as_secs_f64();
@@ -178,11 +181,11 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     while !shared.shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(10));
         let now = shared.clock.now();
-        let (stale, history, points) = {
+        let (stale, history, points, views) = {
             let inp = lock(&shared.inputs);
             match inp.staleness(now) {
-                Some(s) => (Some(s), None, vec![]),
-                None => (None, inp.history(trail_samples, r.dt), inp.recent_points(now)),
+                Some(s) => (Some(s), None, vec![], vec![]),
+                None => (None, inp.history(trail_samples, r.dt), inp.recent_points(now), inp.recent_views(now)),
             }
         };
         if stale.is_some() {
@@ -208,7 +211,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
             .as_ref()
             .and_then(|pl| pl.sample(now))
             .map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
-        let input = ReplanInput { history: &history, points: &points, measured: UavState { position, velocity, acceleration }, yaw, planned, replan_index };
+        let input = ReplanInput { history: &history, points: &points, views: &views, measured: UavState { position, velocity, acceleration }, yaw, planned, replan_index };
         let Replanned { result, latency_s: latency, trail_guided } = replan(&mut p, &input);
         replan_index += 1;
         last_plan_at = Some(now);

@@ -80,7 +80,6 @@ pub fn sample(cfg: &Config, seed: u64) -> Sample {
         dt: 0.2,
         history: &hist,
         obstacles: &obs,
-        views: &[],
         futures: &fut,
         logits: &s.futures.logits,
     };

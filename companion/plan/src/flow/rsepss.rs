@@ -105,11 +105,18 @@ impl RsepssConfig {
 
     /// What `ours` runs: the paper's numbers (K_corr 8, d_safe 0.60, d_trigger 0.75, top-3, 3
     /// iterations, smoothing 0.05, cap 0.80 m) with segment scoring, neighbour spreading, paired
-    /// segment moves and the executable-prefix guard at [`GUARD_CLEARANCE`], turning stopped
-    /// segments and embedded in every sampling step. Each extension was chosen on episode seed 7, not the benchmark's 123
+    /// segment moves, the executable-prefix guard at [`GUARD_CLEARANCE`], turning stopped
+    /// segments and embedded in every sampling step, and the prefix kept [`UNSEEN_MARGIN`] inside
+    /// seen space. Each extension was chosen on episode seed 7, not the benchmark's 123
     /// (docs/results/benchmarks_history.md, "Benchmark v1: where contacts come from, and FCITL tracking", "Benchmark v1: the executable-prefix guard, and the paper suite with it" and "Benchmark v1: a prefix guard that turns round, and a faster suite (the shipped `ours`)").
     pub fn ours() -> Self {
-        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, guard_every_step: true, ..Self::segments_spread() }
+        RsepssConfig { pair: true, guard: Some(GUARD_CLEARANCE), guard_turn: true, guard_every_step: true, unseen_margin: Some(UNSEEN_MARGIN), ..Self::segments_spread() }
+    }
+
+    /// [`RsepssConfig::ours`] with unseen space counted free, as obstacles-only repair does
+    /// (`ours-unseen-free`).
+    pub fn unseen_free() -> Self {
+        RsepssConfig { unseen_margin: None, ..Self::ours() }
     }
 
     /// [`RsepssConfig::ours`] with the guard on the final trajectory only, holding a stopped
@@ -159,6 +166,12 @@ impl RsepssConfig {
 /// {0.15, 0.30, 0.45} with and without paired moves, by the stated rule (fewest `ours`
 /// episodes with contact, ID + OOD; ties by mean STT@8).
 pub const GUARD_CLEARANCE: f32 = 0.30;
+
+/// How far inside seen space `ours` keeps its executable prefix (m): the UAV's radius. Chosen on
+/// episode seed 7 between 0.25 and d_safe = 0.6 by the stated rule (CR lower in both splits, STT@8
+/// at most 0.03 lower; then the fewest episodes with contact): 0.6 held the vehicle near its start
+/// (STT@8 0.09), docs/results/unseen_space.
+pub const UNSEEN_MARGIN: f32 = 0.25;
 
 /// What one call did (for tests, logs and ablations).
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -300,6 +300,7 @@ mod tests {
     use fafp_types::ego::EgoFrame;
     use fafp_types::vehicle::{Limits, UavState};
     use fafp_types::predictor::TargetFutures;
+    use fafp_types::planner::SensorView;
 
     /// Dummy x-pred network: always predicts waypoint i (0-based) as `path(i)`, with noise `std`.
     struct Fixed {
@@ -332,6 +333,10 @@ mod tests {
     }
 
     fn with_input<R>(obs: &[Vec3], f: impl FnOnce(&PlannerInput) -> R) -> R {
+        with_views(obs, &[], f)
+    }
+
+    fn with_views<R>(obs: &[Vec3], views: &[SensorView], f: impl FnOnce(&PlannerInput) -> R) -> R {
         let fut = TargetFutures::default();
         let hist = vec![Vec3::new(3.0, 0.0, 0.0); 16];
         let input = PlannerInput {
@@ -339,7 +344,7 @@ mod tests {
             uav: UavState::default(),
             target_history: &hist,
             obstacles: obs,
-            views: &[],
+            views,
             futures: &fut,
             dt: 0.2,
             horizon: 64,
@@ -400,6 +405,34 @@ mod tests {
         // The guarded prefix stops short of the wall and holds; the suffix is the network's.
         assert!(ours[..8].iter().all(|q| q.x < 1.35 - 0.25));
         assert_eq!(&ours[8..], &unguarded[8..]);
+    }
+
+    #[test]
+    fn ours_keeps_the_prefix_inside_the_views_it_is_given() {
+        // The network sidesteps to the left, out of a 90° view facing +x; no obstacle anywhere.
+        let mut left = Fixed { path: |i| Vec3::new(0.0, 0.5 * (i + 1) as f32, 0.0), std: Vec3::new(0.1, 0.1, 0.05) };
+        let view = [SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0 }];
+        let cfg = SamplerConfig { safety: Safety::Embedded(RsepssConfig::ours()), ..SamplerConfig::default() };
+        let none = NoObstacles;
+        let depth = |q: &Vec3| SeenSpace { inner: &none, views: &view, vehicle: Vec3::zeros(), margin: 0.0, offset: 0.0 }.depth(q).0;
+        let seen = with_views(&[], &view, |inp| sample(&mut left, inp, &cfg).unwrap());
+        // The guard holds chords 0.3 m of reported clearance from the edge: 0.05 m outside at most.
+        assert!(seen[..8].iter().all(|q| depth(q) >= -0.06), "{:?}", seen[..8].iter().map(depth).collect::<Vec<_>>());
+        // Without views (or with unseen space free) the sidestep goes out of the view at once.
+        let blind = with_input(&[], |inp| sample(&mut left, inp, &cfg).unwrap());
+        assert!(depth(&blind[3]) < -1.0);
+        let free = with_views(&[], &view, |inp| sample(&mut left, inp, &SamplerConfig { safety: Safety::Embedded(RsepssConfig::unseen_free()), ..cfg }).unwrap());
+        assert_eq!(free, blind);
+        // The suffix is the network's either way.
+        assert_eq!(&seen[8..], &blind[8..]);
+    }
+
+    /// No obstacles.
+    struct NoObstacles;
+    impl Clearance for NoObstacles {
+        fn nearest(&self, _: &Vec3) -> Option<(f32, Vec3)> {
+            None
+        }
     }
 
     #[test]
