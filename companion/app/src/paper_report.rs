@@ -275,7 +275,7 @@ fn claims(out: &Path, r: &Results, version: Version) -> Result<String> {
         }
         if r.have(s, &["ours", "ours-paper"]) {
             claim(
-                format!("(ours, not the paper's) {u}: our RSEPSS extensions (segment scoring, spreading, paired moves, prefix guard) lower CR vs the paper's point-only RSEPSS."),
+                format!("(ours, not the paper's) {u}: our RSEPSS extensions (segment scoring, spreading, paired moves, prefix guard, unseen-space margin) lower CR vs the paper's point-only RSEPSS."),
                 Some(g("ours", "CR") < g("ours-paper", "CR")),
             );
         }
@@ -355,7 +355,8 @@ mod tests {
                 .unwrap()
                 .replace("(geometry ablation; the default in sessions 4–7)", "(geometry ablation)")
                 .replace("a prefix guard that holds instead of turning round (ours in sessions 7–8)", "the prefix guard on the final trajectory only, holding instead of turning round")
-                .replace("paired moves or prefix guard)", "paired moves, prefix guard or unseen-space margin)");
+                .replace("paired moves or prefix guard)", "paired moves, prefix guard or unseen-space margin)")
+                .replace("paired moves, prefix guard) lower CR", "paired moves, prefix guard, unseen-space margin) lower CR");
             let got = std::fs::read_to_string(dir.join(f)).unwrap();
             assert_eq!(got, want, "{f} differs");
         }
