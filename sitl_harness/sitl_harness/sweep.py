@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -19,7 +20,8 @@ import numpy as np
 
 from .runner import RTF_WARN
 
-# The FCITL missions per benchmark version: v1 (what every flight figure so far was flown on) and v2.
+# The FCITL missions per benchmark version: v2 (the sweep's default) and v1 (the earlier flight figures;
+# the stress runs still fly it).
 SUITES = {
     "v1": {"ID": "mission_configs/fcitl_id_forest_medium.toml", "OOD": "mission_configs/fcitl_ood_combined_wall.toml"},
     "v2": {"ID": "mission_configs/fcitl_v2_id_forest_medium.toml", "OOD": "mission_configs/fcitl_v2_ood_combined_wall.toml"},
@@ -38,12 +40,16 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
             port_base: int = 30000, missions: dict[str, Path] | None = None) -> dict:
     d = out / "runs" / f"{split.lower()}_{ep:03d}"
     res = d / "result.json"
+    mission = Path((missions or {}).get(split, root / MISSIONS[split]))
     if res.exists():                                  # resumable: finished runs are kept, harness errors retried
         prev = json.loads(res.read_text())
+        name = tomllib.loads(mission.read_text()).get("name", mission.stem)
+        if prev.get("mission") not in (None, name):
+            # Resuming into a folder of another mission (e.g. v1 runs, then the v2 default) would mix them.
+            raise SystemExit(f"sweep: {d} holds a run of mission {prev.get('mission')}, not {name}; use another --out")
         if prev.get("status") != "error":
             return prev
     base = port_base + 20 * slot
-    mission = (missions or {}).get(split, root / MISSIONS[split])
     cmd = [sys.executable, "-m", "sitl_harness", "run", "--mission", str(mission), "--episode", str(ep),
            "--companion", companion, "--out", str(d), "--mavlink-port", str(base), "--autopilot-port", str(base + 1),
            "--zenoh", f"tcp/127.0.0.1:{base + 2}", *extra]
@@ -200,9 +206,9 @@ def main(argv=None) -> int:
                    help="start both splits at this episode (K..K+N-1), e.g. to fly episodes no setting was chosen on")
     p.add_argument("--episode-seed", type=int, default=None,
                    help="fly the missions' scenes from this episode seed instead of theirs (123): scenes no setting was chosen on")
-    p.add_argument("--benchmark", choices=sorted(SUITES), default="v1",
-                   help="which FCITL missions: v1 (fcitl_id_forest_medium, fcitl_ood_combined_wall; every flight figure so far) "
-                        "or v2 (fcitl_v2_*: benchmark v2's agile targets, spread starts and forward lidar)")
+    p.add_argument("--benchmark", choices=sorted(SUITES), default="v2",
+                   help="which FCITL missions: v2 (default; fcitl_v2_*: benchmark v2's agile targets, spread starts and forward lidar, "
+                        "what the shipped networks were trained on) or v1 (fcitl_id_forest_medium, fcitl_ood_combined_wall; the earlier flight figures)")
     p.add_argument("--run-arg", action="append", default=[], help="extra argument for every `sitl_harness run`")
     a = p.parse_args(argv)
     a.run_arg = autopilot_run_args(a) + a.run_arg

@@ -1,7 +1,9 @@
-"""`sweep --episode-seed`: the FCITL missions with another episode seed, everything else unchanged."""
+"""`sweep --episode-seed`: the FCITL missions with another episode seed, everything else unchanged; resuming a sweep."""
+import json
+import tomllib
 from pathlib import Path
 
-import tomllib
+import pytest
 
 from sitl_harness.sweep import MISSIONS, reseeded_missions
 
@@ -18,3 +20,17 @@ def test_reseeded_missions_change_only_the_episode_seed(tmp_path):
         new["episode_seed"] = orig["episode_seed"]
         assert new == orig
         assert paths[split].name == Path(rel).name  # the scene keeps the mission's name
+
+
+def test_a_sweep_refuses_to_resume_into_runs_of_another_mission(tmp_path):
+    from sitl_harness.sweep import SUITES, run_one
+    run = tmp_path / "runs" / "id_000"
+    run.mkdir(parents=True)
+    (run / "result.json").write_text(json.dumps({"status": "ok", "mission": "fcitl_id_forest_medium"}))
+    v1 = {s: ROOT / p for s, p in SUITES["v1"].items()}
+    v2 = {s: ROOT / p for s, p in SUITES["v2"].items()}
+    # The same mission resumes (the finished run is returned, nothing is flown) ...
+    assert run_one(ROOT, "companion", tmp_path, "ID", 0, 0, [], missions=v1)["status"] == "ok"
+    # ... another one is refused with the folder and both names.
+    with pytest.raises(SystemExit, match="fcitl_id_forest_medium, not fcitl_v2_id_forest_medium"):
+        run_one(ROOT, "companion", tmp_path, "ID", 0, 0, [], missions=v2)
