@@ -23,7 +23,7 @@ def test_reseeded_missions_change_only_the_episode_seed(tmp_path):
 
 
 def test_a_sweep_refuses_to_resume_into_runs_of_another_mission(tmp_path):
-    from sitl_harness.sweep import SUITES, run_one
+    from sitl_harness.sweep import SUITES, main, resume_conflict, run_one
     run = tmp_path / "runs" / "id_000"
     run.mkdir(parents=True)
     (run / "result.json").write_text(json.dumps({"status": "ok", "mission": "fcitl_id_forest_medium"}))
@@ -32,5 +32,12 @@ def test_a_sweep_refuses_to_resume_into_runs_of_another_mission(tmp_path):
     # The same mission resumes (the finished run is returned, nothing is flown) ...
     assert run_one(ROOT, "companion", tmp_path, "ID", 0, 0, [], missions=v1)["status"] == "ok"
     # ... another one is refused with the folder and both names.
-    with pytest.raises(SystemExit, match="fcitl_id_forest_medium, not fcitl_v2_id_forest_medium"):
+    with pytest.raises(SystemExit, match=r"fcitl_id_forest_medium \(episode seed None\), not fcitl_v2_id_forest_medium"):
         run_one(ROOT, "companion", tmp_path, "ID", 0, 0, [], missions=v2)
+    # So is the same mission from another episode seed, and the sweep refuses before it flies anything.
+    (run / "result.json").write_text(json.dumps({"status": "ok", "mission": "fcitl_v2_id_forest_medium", "seed": 123}))
+    assert resume_conflict(run, v2["ID"]) is None
+    reseeded = reseeded_missions(ROOT, tmp_path, 2026, SUITES["v2"])
+    assert "episode seed 123), not fcitl_v2_id_forest_medium (episode seed 2026)" in resume_conflict(run, reseeded["ID"])
+    with pytest.raises(SystemExit, match="use another --out"):
+        main(["--out", str(tmp_path), "--id", "1", "--ood", "0", "--episode-seed", "2026", "--companion", "companion"])

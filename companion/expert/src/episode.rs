@@ -166,7 +166,7 @@ fn start_state(ctx: &EpisodeContext) -> (UavState, f32) {
 }
 
 /// What replan `replan` observes, as `run_episode` observes it: the target's history up to now, the
-/// sensor looking where the vehicle is heading, the ego frame. Returns (the target's sample index
+/// sensor looking where the vehicle is heading (with its scans' fields of view), the ego frame. Returns (the target's sample index
 /// now, the observation).
 fn observe_replan(ctx: &EpisodeContext, setup: &ReplanSetup, sensor: &mut Sensor, uav: &UavState, yaw: f32, fallback: &[Vec3], replan: usize) -> (usize, Observation) {
     let r = &setup.rollout;
@@ -174,7 +174,8 @@ fn observe_replan(ctx: &EpisodeContext, setup: &ReplanSetup, sensor: &mut Sensor
     let (i_now, history_world) = target_history_world(&ctx.scene.target, t, r.history);
     let look = sensor_heading(&uav.position, fallback, r.k_exec, r.dt, &history_world, yaw);
     let cloud = sensor.sense(&ctx.cloud, &ctx.field, t, &uav.position, look);
-    (i_now, observe(setup, uav, yaw, &history_world, cloud))
+    let obs = observe(setup, uav, yaw, &history_world, cloud);
+    (i_now, obs.with_views(&sensor.views()))
 }
 
 /// All records of one scene for one expert planner. `scene_id` names the scene in the records.

@@ -76,7 +76,8 @@ pub struct RsepssConfig {
     pub max_step: Option<f32>,
     /// Unseen space is not free: with the planner given the fields of view its obstacle points
     /// were scanned in, every mechanism of this layer (repair, guard) also measures clearance to the
-    /// edge of seen space, offset so that d_safe keeps a point this far (m) inside it
+    /// edge of seen space, offset so that the repair's d_safe moves a point this far (m) inside it; the
+    /// guard's lower bound then stops a chord d_safe − this − guard outside it
     /// ([`crate::safety::seen_space`]). `None`, or no views given (all-round sensing): obstacles
     /// only (the paper). Our extension.
     pub unseen_margin: Option<f32>,
@@ -167,7 +168,8 @@ impl RsepssConfig {
 /// episodes with contact, ID + OOD; ties by mean STT@8).
 pub const GUARD_CLEARANCE: f32 = 0.30;
 
-/// How far inside seen space `ours` keeps its executable prefix (m): the UAV's radius. Chosen on
+/// How far inside seen space `ours`' repair moves its executable prefix (m): the UAV's radius (the
+/// guard stops a chord more than 0.05 m outside). Chosen on
 /// episode seed 7 between 0.25 and d_safe = 0.6 by the stated rule (CR lower in both splits, STT@8
 /// at most 0.03 lower; then the fewest episodes with contact): 0.6 held the vehicle near its start
 /// (STT@8 0.09), docs/results/unseen_space.

@@ -7,8 +7,9 @@
 //! point's clearance is also bounded by how deep inside seen space it lies: the signed horizontal
 //! distance to the edge of the union of the views (each a sector: origin, heading, half-FOV, range)
 //! and of a disc of radius `margin` about the vehicle (where it is, is free), plus `offset`. With
-//! `offset = d_safe − margin` a repair that keeps d_safe from obstacles keeps `margin` inside seen
-//! space. The union's depth is taken as the deepest single view's, a lower bound of the true depth.
+//! `offset = d_safe − margin` (what the sampler uses) RSEPSS, which moves points to d_safe, moves them
+//! `margin` inside seen space, and the prefix guard, which stops chords below its own bound (0.3 m),
+//! stops a chord that leaves seen space by more than d_safe − margin − 0.3 (0.05 m for `ours`). The union's depth is taken as the deepest single view's, a lower bound of the true depth.
 //! Occlusion inside a view is not modelled: space just behind a seen surface is near its samples.
 use crate::safety::clearance::Clearance;
 use fafp_types::planner::SensorView;
@@ -47,7 +48,8 @@ pub fn view_depth(q: [f32; 2], v: &SensorView) -> (f32, [f32; 2]) {
     let r = dist(q, o);
     let axis = [v.heading.cos(), v.heading.sin()];
     let inward = unit(q, o, axis);
-    if v.half_fov >= PI {
+    // All-round: 0.5 · 360° in radians may round a hair below π.
+    if v.half_fov >= PI - 1e-4 {
         return (v.range - r, inward);
     }
     let theta = ((q[1] - o[1]).atan2(q[0] - o[0]) - v.heading + PI).rem_euclid(2.0 * PI) - PI;
