@@ -36,15 +36,21 @@ PAPER = {  # Table "Statistical stability for the PX4 flight-controller-in-the-l
 }
 
 
-def resume_conflict(run_dir: Path, mission: Path) -> str | None:
-    """Why the finished run in `run_dir` may not be resumed by a sweep of `mission`: it was flown on
-    another mission or episode seed (resuming would mix them in one table); None when it may."""
+def mission_identity(mission: Path) -> tuple[str, int | None]:
+    """A mission file's name and episode seed: what its runs' result.json record."""
+    m = tomllib.loads(mission.read_text())
+    return m.get("name", mission.stem), m.get("episode_seed")
+
+
+def resume_conflict(run_dir: Path, identity: tuple[str, int | None]) -> str | None:
+    """Why the finished run in `run_dir` may not be resumed by a sweep of the mission `identity`
+    ([`mission_identity`]): it was flown on another mission or episode seed (resuming would mix them in
+    one table); None when it may."""
     res = run_dir / "result.json"
     if not res.exists():
         return None
     prev = json.loads(res.read_text())
-    m = tomllib.loads(mission.read_text())
-    name, seed = m.get("name", mission.stem), m.get("episode_seed")
+    name, seed = identity
     if prev.get("mission") not in (None, name) or (seed is not None and prev.get("seed") not in (None, seed)):
         return (f"sweep: {run_dir} holds a run of mission {prev.get('mission')} (episode seed {prev.get('seed')}), "
                 f"not {name} (episode seed {seed}); use another --out")
@@ -57,7 +63,7 @@ def run_one(root: Path, companion: str, out: Path, split: str, ep: int, slot: in
     res = d / "result.json"
     mission = Path((missions or {}).get(split, root / MISSIONS[split]))
     if res.exists():                                  # resumable: finished runs are kept, harness errors retried
-        if (why := resume_conflict(d, mission)) is not None:
+        if (why := resume_conflict(d, mission_identity(mission))) is not None:
             raise SystemExit(why)
         prev = json.loads(res.read_text())
         if prev.get("status") != "error":
@@ -233,8 +239,9 @@ def main(argv=None) -> int:
     suite = SUITES[a.benchmark]
     missions = reseeded_missions(root, a.out, a.episode_seed, suite) if a.episode_seed is not None else {s: root / rel for s, rel in suite.items()}
     # Refuse a folder of other runs before anything flies (a worker's error would not stop the pool).
+    identity = {split: mission_identity(Path(m)) for split, m in missions.items()}
     for split, ep in jobs:
-        if (why := resume_conflict(a.out / "runs" / f"{split.lower()}_{ep:03d}", Path(missions[split]))) is not None:
+        if (why := resume_conflict(a.out / "runs" / f"{split.lower()}_{ep:03d}", identity[split])) is not None:
             raise SystemExit(why)
     for (split, _), r in run_pool(jobs, a.jobs, lambda j, slot: run_one(root, companion, a.out, j[0], j[1], slot, a.run_arg, missions=missions),
                                   lambda j: f"{j[0]} ep {j[1]}"):

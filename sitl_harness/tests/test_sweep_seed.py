@@ -23,7 +23,7 @@ def test_reseeded_missions_change_only_the_episode_seed(tmp_path):
 
 
 def test_a_sweep_refuses_to_resume_into_runs_of_another_mission(tmp_path):
-    from sitl_harness.sweep import SUITES, main, resume_conflict, run_one
+    from sitl_harness.sweep import SUITES, main, mission_identity, resume_conflict, run_one
     run = tmp_path / "runs" / "id_000"
     run.mkdir(parents=True)
     (run / "result.json").write_text(json.dumps({"status": "ok", "mission": "fcitl_id_forest_medium"}))
@@ -36,8 +36,8 @@ def test_a_sweep_refuses_to_resume_into_runs_of_another_mission(tmp_path):
         run_one(ROOT, "companion", tmp_path, "ID", 0, 0, [], missions=v2)
     # So is the same mission from another episode seed, and the sweep refuses before it flies anything.
     (run / "result.json").write_text(json.dumps({"status": "ok", "mission": "fcitl_v2_id_forest_medium", "seed": 123}))
-    assert resume_conflict(run, v2["ID"]) is None
+    assert resume_conflict(run, mission_identity(v2["ID"])) is None
     reseeded = reseeded_missions(ROOT, tmp_path, 2026, SUITES["v2"])
-    assert "episode seed 123), not fcitl_v2_id_forest_medium (episode seed 2026)" in resume_conflict(run, reseeded["ID"])
+    assert "episode seed 123), not fcitl_v2_id_forest_medium (episode seed 2026)" in resume_conflict(run, mission_identity(reseeded["ID"]))
     with pytest.raises(SystemExit, match="use another --out"):
         main(["--out", str(tmp_path), "--id", "1", "--ood", "0", "--episode-seed", "2026", "--companion", "companion"])

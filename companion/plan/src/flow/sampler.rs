@@ -202,7 +202,7 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
     let anchor = input.uav.position;
     let seen = match cfg.safety {
         Safety::Embedded(r) | Safety::PostHoc(r) if !input.views.is_empty() => {
-            r.unseen_margin.map(|m| SeenSpace { inner: model.as_ref(), views: input.views, vehicle: anchor, margin: m, offset: r.d_safe - m })
+            r.unseen_margin.map(|m| SeenSpace::new(model.as_ref(), input.views, anchor, m, r.d_safe - m))
         }
         _ => None,
     };
@@ -414,7 +414,8 @@ mod tests {
         let view = [SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0 }];
         let cfg = SamplerConfig { safety: Safety::Embedded(RsepssConfig::ours()), ..SamplerConfig::default() };
         let none = NoObstacles;
-        let depth = |q: &Vec3| SeenSpace { inner: &none, views: &view, vehicle: Vec3::zeros(), margin: 0.0, offset: 0.0 }.depth(q).0;
+        let space = SeenSpace::new(&none, &view, Vec3::zeros(), 0.0, 0.0);
+        let depth = |q: &Vec3| space.depth(q).0;
         let seen = with_views(&[], &view, |inp| sample(&mut left, inp, &cfg).unwrap());
         // The guard holds chords 0.3 m of reported clearance from the edge: 0.05 m outside at most.
         assert!(seen[..8].iter().all(|q| depth(q) >= -0.06), "{:?}", seen[..8].iter().map(depth).collect::<Vec<_>>());

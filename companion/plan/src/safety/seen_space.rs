@@ -18,12 +18,12 @@ use std::f32::consts::PI;
 
 /// An obstacle model with the edge of seen space as one more surface (see the module notes).
 pub struct SeenSpace<'a> {
-    pub inner: &'a dyn Clearance,
-    pub views: &'a [SensorView],
+    inner: &'a dyn Clearance,
+    sectors: Vec<Sector>,
     /// The vehicle's position: a disc of radius `margin` about it counts as seen.
-    pub vehicle: Vec3,
-    pub margin: f32,
-    pub offset: f32,
+    vehicle: Vec3,
+    margin: f32,
+    offset: f32,
 }
 
 /// Closest point to `q` on the segment from `o` along unit `e` for `len` (horizontal).
@@ -42,47 +42,84 @@ fn unit(a: [f32; 2], b: [f32; 2], fallback: [f32; 2]) -> [f32; 2] {
     if d > 1e-6 { [(b[0] - a[0]) / d, (b[1] - a[1]) / d] } else { fallback }
 }
 
-/// Signed depth of `q` in the view's sector (negative outside) and the direction it grows in.
-pub fn view_depth(q: [f32; 2], v: &SensorView) -> (f32, [f32; 2]) {
-    let o = [v.origin.x, v.origin.y];
-    let r = dist(q, o);
-    let axis = [v.heading.cos(), v.heading.sin()];
-    let inward = unit(q, o, axis);
-    // All-round: 0.5 · 360° in radians may round a hair below π.
-    if v.half_fov >= PI - 1e-4 {
-        return (v.range - r, inward);
-    }
-    let theta = ((q[1] - o[1]).atan2(q[0] - o[0]) - v.heading + PI).rem_euclid(2.0 * PI) - PI;
-    let within_angle = r < 1e-6 || theta.abs() <= v.half_fov;
-    let edge = |s: f32| {
-        let a = v.heading + s * v.half_fov;
-        on_edge(q, o, [a.cos(), a.sin()], v.range)
-    };
-    let (cl, cr) = (edge(1.0), edge(-1.0));
-    let c = if dist(q, cl) <= dist(q, cr) { cl } else { cr };
-    if within_angle && r <= v.range {
-        // Inside: the nearest of the two edges and the arc; depth grows away from it.
-        let d_edge = dist(q, c);
-        if v.range - r < d_edge {
-            (v.range - r, inward)
-        } else {
-            (d_edge, unit(c, q, axis))
+fn direction(angle: f32) -> [f32; 2] {
+    [angle.cos(), angle.sin()]
+}
+
+/// One view's horizontal sector with its directions worked out once: a replan measures clearance
+/// thousands of times against the same views.
+struct Sector {
+    o: [f32; 2],
+    heading: f32,
+    half_fov: f32,
+    range: f32,
+    axis: [f32; 2],
+    /// Unit directions of the edges at heading ± half_fov.
+    left: [f32; 2],
+    right: [f32; 2],
+}
+
+impl Sector {
+    fn new(v: &SensorView) -> Self {
+        Sector {
+            o: [v.origin.x, v.origin.y],
+            heading: v.heading,
+            half_fov: v.half_fov,
+            range: v.range,
+            axis: direction(v.heading),
+            left: direction(v.heading + v.half_fov),
+            right: direction(v.heading - v.half_fov),
         }
-    } else if within_angle {
-        (v.range - r, inward)
-    } else {
-        (-dist(q, c), unit(q, c, inward))
+    }
+
+    /// Signed depth of `q` in the sector (negative outside) and the direction it grows in.
+    fn depth(&self, q: [f32; 2]) -> (f32, [f32; 2]) {
+        let (o, axis) = (self.o, self.axis);
+        let r = dist(q, o);
+        let inward = unit(q, o, axis);
+        // All-round: 0.5 · 360° in radians may round a hair below π.
+        if self.half_fov >= PI - 1e-4 {
+            return (self.range - r, inward);
+        }
+        let theta = ((q[1] - o[1]).atan2(q[0] - o[0]) - self.heading + PI).rem_euclid(2.0 * PI) - PI;
+        let within_angle = r < 1e-6 || theta.abs() <= self.half_fov;
+        let (cl, cr) = (on_edge(q, o, self.left, self.range), on_edge(q, o, self.right, self.range));
+        let c = if dist(q, cl) <= dist(q, cr) { cl } else { cr };
+        if within_angle && r <= self.range {
+            // Inside: the nearest of the two edges and the arc; depth grows away from it.
+            let d_edge = dist(q, c);
+            if self.range - r < d_edge {
+                (self.range - r, inward)
+            } else {
+                (d_edge, unit(c, q, axis))
+            }
+        } else if within_angle {
+            (self.range - r, inward)
+        } else {
+            (-dist(q, c), unit(q, c, inward))
+        }
     }
 }
 
-impl SeenSpace<'_> {
+/// Signed depth of `q` in the view's sector (negative outside) and the direction it grows in.
+pub fn view_depth(q: [f32; 2], v: &SensorView) -> (f32, [f32; 2]) {
+    Sector::new(v).depth(q)
+}
+
+impl<'a> SeenSpace<'a> {
+    /// `inner` with the edge of the union of `views` and of the disc of radius `margin` about
+    /// `vehicle`, measured as depth + `offset` (see the module notes).
+    pub fn new(inner: &'a dyn Clearance, views: &[SensorView], vehicle: Vec3, margin: f32, offset: f32) -> Self {
+        SeenSpace { inner, sectors: views.iter().map(Sector::new).collect(), vehicle, margin, offset }
+    }
+
     /// Signed depth of `q` in seen space (the deepest view, or the disc about the vehicle) and the
     /// horizontal direction it grows in.
     pub fn depth(&self, q: &Vec3) -> (f32, Vec3) {
         let p = [q.x, q.y];
         let a = [self.vehicle.x, self.vehicle.y];
         let disc = (self.margin - dist(p, a), unit(p, a, [1.0, 0.0]));
-        let (d, u) = self.views.iter().map(|v| view_depth(p, v)).fold(disc, |best, x| if x.0 > best.0 { x } else { best });
+        let (d, u) = self.sectors.iter().map(|s| s.depth(p)).fold(disc, |best, x| if x.0 > best.0 { x } else { best });
         (d, Vec3::new(u[0], u[1], 0.0))
     }
 }
@@ -132,7 +169,7 @@ mod tests {
     fn the_deepest_view_and_the_vehicle_disc_count() {
         let views = [ahead(), SensorView { origin: Vec3::new(0.0, 0.0, 0.0), heading: PI / 2.0, ..ahead() }];
         let none = Points(&[]);
-        let s = SeenSpace { inner: &none, views: &views, vehicle: Vec3::zeros(), margin: 0.25, offset: 0.35 };
+        let s = SeenSpace::new(&none, &views, Vec3::zeros(), 0.25, 0.35);
         // Beside the vehicle to the left: the second view covers it.
         assert!(s.depth(&Vec3::new(0.0, 3.0, 0.0)).0 > 2.0);
         // Right behind is seen by neither, but the vehicle's own spot is.
@@ -143,7 +180,7 @@ mod tests {
         assert!((d - (0.35 - 3.0 * 45f32.to_radians().sin())).abs() < 1e-4, "{d}");
         let tree = [Vec3::new(4.0, 0.3, 0.0)];
         let near = Points(&tree);
-        let s = SeenSpace { inner: &near, ..s };
+        let s = SeenSpace::new(&near, &views, Vec3::zeros(), 0.25, 0.35);
         let (d, u) = s.nearest(&Vec3::new(4.0, 0.0, 0.0)).unwrap();
         assert!((d - 0.3).abs() < 1e-4 && u.y < -0.99, "the obstacle is nearer: {d} {u:?}");
     }
