@@ -310,6 +310,18 @@ pub struct InputsCfg {
     /// The lidar's range (m): how far each view reaches.
     #[serde(default = "d_lidar_range")]
     pub lidar_range_m: f32,
+    /// Points seen within `obstacle_memory_radius_m` (horizontally) of where the vehicle is now are
+    /// also given to the planner for this long after they were last seen (s), beyond
+    /// `point_buffer_s`: a forward lidar no longer sees the trunk beside a vehicle that turned away.
+    /// 0 = off (the planner gets `point_buffer_s` only).
+    #[serde(default = "d_memory_s")]
+    pub obstacle_memory_s: f64,
+    /// How near the vehicle a remembered point must be to be kept (m).
+    #[serde(default = "d_memory_radius")]
+    pub obstacle_memory_radius_m: f32,
+    /// The memory keeps one point per cube of this edge (m).
+    #[serde(default = "d_memory_voxel")]
+    pub obstacle_memory_voxel_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -561,6 +573,9 @@ fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
 fn d_lidar_hfov() -> f32 { 90.0 }
 fn d_lidar_range() -> f32 { 8.0 }
+fn d_memory_s() -> f64 { 30.0 }
+fn d_memory_radius() -> f32 { 3.0 }
+fn d_memory_voxel() -> f32 { 0.1 }
 fn d_max_points() -> usize { 200_000 }
 fn d_max_future() -> f64 { 0.5 }
 fn d_sp_hz() -> f64 { 20.0 }
@@ -750,6 +765,13 @@ impl CompanionConfig {
             return Err(field_err("inputs.lidar_hfov_deg", "must be in [0, 360] deg (0 = unknown)"));
         }
         pos("inputs.lidar_range_m", self.inputs.lidar_range_m as f64)?;
+        if !(self.inputs.obstacle_memory_s >= 0.0 && self.inputs.obstacle_memory_s <= 600.0) {
+            return Err(field_err("inputs.obstacle_memory_s", "must be in [0, 600] s (0 = off)"));
+        }
+        pos("inputs.obstacle_memory_radius_m", self.inputs.obstacle_memory_radius_m as f64)?;
+        if !(self.inputs.obstacle_memory_voxel_m >= 0.01 && self.inputs.obstacle_memory_voxel_m <= 1.0) {
+            return Err(field_err("inputs.obstacle_memory_voxel_m", "must be in [0.01, 1] m"));
+        }
         nonneg("inputs.max_future_s", self.inputs.max_future_s)?;
         if self.inputs.max_cloud_points == 0 {
             return Err(field_err("inputs.max_cloud_points", "must be ≥ 1"));
@@ -820,6 +842,9 @@ mod tests {
             ("[collision_prevention]\nsensor_hfov_deg = 400.0\n", "collision_prevention.sensor_hfov_deg"),
             ("[inputs]\nlidar_hfov_deg = -1.0\n", "inputs.lidar_hfov_deg"),
             ("[inputs]\nlidar_range_m = 0.0\n", "inputs.lidar_range_m"),
+            ("[inputs]\nobstacle_memory_s = -1.0\n", "inputs.obstacle_memory_s"),
+            ("[inputs]\nobstacle_memory_radius_m = 0.0\n", "inputs.obstacle_memory_radius_m"),
+            ("[inputs]\nobstacle_memory_voxel_m = 0.0\n", "inputs.obstacle_memory_voxel_m"),
             ("[collision_prevention]\nsensor_range_m = 0.0\n", "collision_prevention.sensor_range_m"),
         ] {
             let e = CompanionConfig::from_toml(toml).unwrap_err();

@@ -2,11 +2,13 @@
 //! [`crate::codec`], gates stamps, counts every rejection, and answers the planning loop's questions:
 //! are inputs fresh, what is the target history at Δt spacing, which obstacle points are recent.
 //! The scene geometry is never given to the companion: obstacles are only what the lidar saw during
-//! the last `point_buffer_s` (the planner) or the last `keep_points_s` (collision prevention).
+//! the last `point_buffer_s`, plus what it saw near where the vehicle is now during the last
+//! `obstacle_memory_s` (the planner), or the last `keep_points_s` (collision prevention).
 use crate::codec::cloud::{decode_cloud, CloudObs};
 use crate::codec::track::{decode_track, TrackObs};
 use crate::codec::{Reject, RejectLog, StampGate};
 use crate::config::InputsCfg;
+use crate::obstacle_memory::ObstacleMemory;
 use fafp_types::planner::SensorView;
 use fafp_types::Vec3;
 use serde::Serialize;
@@ -58,6 +60,8 @@ pub struct InputStore {
     cloud_keep_s: f64,
     track: VecDeque<TrackObs>,
     clouds: VecDeque<CloudObs>,
+    /// What was seen, cell by cell (None: `obstacle_memory_s` = 0).
+    memory: Option<ObstacleMemory>,
     track_gate: StampGate,
     cloud_gate: StampGate,
     pub rejects: RejectLog,
@@ -68,12 +72,14 @@ pub struct InputStore {
 
 impl InputStore {
     pub fn new(cfg: InputsCfg, history: usize, dt: f32) -> Self {
+        let memory = (cfg.obstacle_memory_s > 0.0).then(|| ObstacleMemory::new(cfg.obstacle_memory_voxel_m, cfg.obstacle_memory_s));
         InputStore {
             track_keep_s: history as f64 * dt as f64 + 2.0,
             cloud_keep_s: cfg.point_buffer_s,
             cfg,
             track: VecDeque::new(),
             clouds: VecDeque::new(),
+            memory,
             track_gate: StampGate::default(),
             cloud_gate: StampGate::default(),
             rejects: RejectLog::new(1.0),
@@ -121,6 +127,9 @@ impl InputStore {
         }
         self.counts.dropped_points += obs.dropped_non_finite as u64;
         let stamp = obs.stamp;
+        if let Some(m) = self.memory.as_mut() {
+            m.insert(stamp, &obs.points);
+        }
         self.clouds.push_back(obs);
         while self.clouds.front().is_some_and(|c| stamp - c.stamp > self.cloud_keep_s) {
             self.clouds.pop_front();
@@ -219,6 +228,17 @@ impl InputStore {
         self.points_within(now, self.cfg.point_buffer_s).map(|p| [p.x, p.y, p.z]).collect()
     }
 
+    /// What the planner is given with the vehicle at `vehicle`: [`Self::recent_points`], then the
+    /// remembered points last seen before that window (within `obstacle_memory_s`) that lie within
+    /// `obstacle_memory_radius_m` of the vehicle.
+    pub fn planner_points(&self, now: f64, vehicle: &Vec3) -> Vec<[f32; 3]> {
+        let mut out = self.recent_points(now);
+        if let Some(m) = &self.memory {
+            out.extend(m.older_near(now, self.cfg.point_buffer_s, vehicle, self.cfg.obstacle_memory_radius_m).map(|p| [p.x, p.y, p.z]));
+        }
+        out
+    }
+
     /// Every point of the clouds measured within `window_s` of `now`.
     fn points_within(&self, now: f64, window_s: f64) -> impl Iterator<Item = &Vec3> {
         self.clouds.iter().filter(move |c| now - c.stamp <= window_s).flat_map(|c| c.points.iter())
@@ -293,6 +313,27 @@ mod tests {
         assert_eq!(s.counts.empty_clouds, 1);
         assert_eq!(s.recent_points(101.6).len(), 0);
         assert_eq!(s.staleness(101.6), Some(Staleness::NoTarget));
+    }
+
+    #[test]
+    fn the_planner_keeps_what_was_seen_near_the_vehicle() {
+        let mut s = InputStore::new(InputsCfg { point_buffer_s: 3.0, obstacle_memory_s: 30.0, obstacle_memory_radius_m: 3.0, ..InputsCfg::default() }, 16, 0.2);
+        let id = [1.0, 0.0, 0.0, 0.0];
+        // A trunk 1.5 m beside the vehicle and a tree 6 m ahead, seen once; then the lidar looks away.
+        s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[0.0, 1.53, 0.03], [6.03, 0.03, 0.03]]), 100.0);
+        s.ingest_cloud(&encode_cloud(110.0, [0.0; 3], id, &[[-4.03, 0.03, 0.03]]), 110.0);
+        assert_eq!(s.recent_points(110.0).len(), 1, "the 3 s window has only the new cloud");
+        let pts = s.planner_points(110.0, &Vec3::zeros());
+        assert_eq!(pts.len(), 2, "the trunk within 3 m is remembered, the tree 6 m away is not: {pts:?}");
+        assert!((pts[1][1] - 1.53).abs() < 1e-6);
+        assert_eq!(s.planner_points(110.0, &Vec3::new(0.0, 5.0, 0.0)).len(), 1, "from there the trunk is 3.5 m away");
+        let later = s.planner_points(131.0, &Vec3::new(-3.0, 0.0, 0.0));
+        assert_eq!(later.len(), 1, "the point seen 21 s ago 1 m away is kept, the trunk seen 31 s ago is not: {later:?}");
+        assert!((later[0][0] + 4.03).abs() < 1e-6);
+        // Off: the planner gets the point buffer only.
+        let mut off = InputStore::new(InputsCfg { obstacle_memory_s: 0.0, ..InputsCfg::default() }, 16, 0.2);
+        off.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[0.0, 1.53, 0.03]]), 100.0);
+        assert!(off.planner_points(110.0, &Vec3::zeros()).is_empty());
     }
 
     #[test]

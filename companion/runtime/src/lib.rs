@@ -11,6 +11,7 @@
 //! | [`config`] | `companion.toml` + CLI overrides | validated [`config::CompanionConfig`] |
 //! | [`codec`] | Zenoh payload bytes | [`codec::track::TrackObs`], [`codec::cloud::CloudObs`] or a counted [`codec::Reject`] |
 //! | [`inputs`] | decoded observations | freshness, Δt target history, recent world points |
+//! | [`obstacle_memory`] | world points | what was seen near the vehicle, kept while it stays near |
 //! | [`frames`] | scene ENU | PX4 local NED (and back) |
 //! | [`offboard`] | time, vehicle state, stop | phase, commands, desired setpoint kind |
 //! | [`collision_prevention`] | a setpoint, the measured state, nearby points | the setpoint with approach speed limited |
@@ -31,6 +32,7 @@ pub mod log_summary;
 pub mod mavlink_link;
 pub mod mcap_log;
 pub mod monitor;
+pub mod obstacle_memory;
 pub mod offboard;
 pub mod planning_loop;
 pub mod replay;

@@ -1,7 +1,8 @@
 //! The planning loop, on its own thread: every `period` (K_exec·Δt = 0.8 s), or as soon as inputs
-//! are fresh while no plan is valid, build the planner input exactly as the benchmark does
+//! are fresh while no plan is valid, build the planner input as the benchmark does
 //! ([`fafp_plan::observe::observe`]: ego frame facing the target, R_obs/M crop of the recent lidar
-//! points, L-sample target history at Δt) and plan. A new plan is published time-stamped; a planner
+//! points, L-sample target history at Δt; in flight the points also include those remembered near
+//! the vehicle, [`crate::obstacle_memory`]) and plan. A new plan is published time-stamped; a planner
 //! error or an invalid plan keeps the last valid plan (it runs out on its own, then the streamer
 //! holds) unless its checked prefix now runs into a perceived point ([`runs_into`]), which drops
 //! it. Stale inputs drop the plan at once.
@@ -181,13 +182,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
     while !shared.shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(10));
         let now = shared.clock.now();
-        let (stale, history, points, views) = {
-            let inp = lock(&shared.inputs);
-            match inp.staleness(now) {
-                Some(s) => (Some(s), None, vec![], vec![]),
-                None => (None, inp.history(trail_samples, r.dt), inp.recent_points(now), inp.recent_views(now)),
-            }
-        };
+        let stale = lock(&shared.inputs).staleness(now);
         if stale.is_some() {
             // Never resume an old plan after a gap: it would jump to where the plan is "now".
             lock(&shared.plan).take();
@@ -201,8 +196,12 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         if !due(last_plan_at.map(|t| now - t), have_valid, p.period_s, p.min_period_s) {
             continue;
         }
-        let Some(history) = history else { continue };
         let Some((position, velocity, vyaw)) = lock(&shared.vehicle).enu(&shared.frames) else { continue };
+        let (history, points, views) = {
+            let inp = lock(&shared.inputs);
+            (inp.history(trail_samples, r.dt), inp.planner_points(now, &position), inp.recent_views(now))
+        };
+        let Some(history) = history else { continue };
         let acceleration = lock(&shared.report).last_setpoint.map(|s| s.acceleration).unwrap_or_else(Vec3::zeros);
         if let Some(y) = vyaw {
             yaw = y;

@@ -174,7 +174,7 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                 if let Some(y) = vyaw {
                     yaw = y;
                 }
-                let points = inputs.recent_points(now);
+                let points = inputs.planner_points(now, &position);
                 let views = inputs.recent_views(now);
                 let planned = plan.as_ref().and_then(|pl| pl.sample(now)).map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
                 let measured = UavState { position, velocity, acceleration };

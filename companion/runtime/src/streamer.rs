@@ -30,11 +30,18 @@ pub struct Selector {
     travel_lookahead: Option<f64>,
     /// The plan is sampled this far ahead of now (s): see `SetpointCfg::lead_s`.
     lead: f64,
+    /// Facing the direction of travel now (else the target).
+    facing_travel: bool,
 }
+
+/// Travel yaw's hysteresis: how far the plan must move within the look-ahead to face its direction
+/// (m), and below which the heading returns to the target.
+pub const TRAVEL_ENTER_M: f32 = 0.5;
+pub const TRAVEL_LEAVE_M: f32 = 0.25;
 
 impl Selector {
     pub fn new(initial_yaw: f32) -> Self {
-        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0 }
+        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0, facing_travel: false }
     }
 
     /// Stream the plan `lead_s` ahead of now, so that a vehicle that responds that much late flies the
@@ -94,8 +101,13 @@ impl Selector {
                     (None, Some((_, s))) => {
                         self.hold = None;
                         let ahead = self.travel_lookahead.and_then(|la| plan.and_then(|pl| pl.sample((now + la).min(pl.end_time()))));
+                        // Travel is faced once the plan moves more than TRAVEL_ENTER_M within the
+                        // look-ahead and until it moves less than TRAVEL_LEAVE_M: a single threshold
+                        // flipped the heading between travel and target in a stall (real PX4, v2 ID 14).
+                        let moved = ahead.map(|a| (a.position - s.position).xy().norm());
+                        self.facing_travel = moved.is_some_and(|m| m > if self.facing_travel { TRAVEL_LEAVE_M } else { TRAVEL_ENTER_M });
                         let yaw = match ahead {
-                            Some(a) if (a.position - s.position).xy().norm() > 0.5 => {
+                            Some(a) if self.facing_travel => {
                                 self.yaw = yaw_toward(&s.position, &a.position, self.yaw);
                                 self.yaw
                             }
@@ -324,5 +336,20 @@ mod tests {
         let slow = TimedPlan { seq: 2, t0: 9.5, dt: 0.2, points: (0..65).map(|k| Vec3::new(1.0 + 0.02 * k as f32, 0.0, 2.5)).collect(), latency_s: 0.0 };
         let (sp, _) = s.select(10.0, Desired::Follow, Some(&slow), None, Vec3::new(1.0, 0.0, 2.5), Some(&t));
         assert!(sp.unwrap().yaw > 1.0, "slow plan → toward the target (yaw {})", sp.unwrap().yaw);
+    }
+
+    #[test]
+    fn travel_yaw_does_not_flip_around_one_threshold() {
+        // Plans along +x that move `m` metres in the 1 s look-ahead; the target is due north.
+        let t = TrackObs { stamp: 10.0, position: Vec3::new(0.0, 10.0, 2.5), velocity: Vec3::zeros(), id: 0 };
+        let moving = |m: f32, t0: f64| TimedPlan { seq: 1, t0, dt: 0.2, points: (0..20).map(|k| Vec3::new(0.2 * m * k as f32, 0.0, 2.5)).collect(), latency_s: 0.0 };
+        let mut s = Selector::new(0.0).facing_travel(1.0);
+        s.select(9.0, Desired::Follow, Some(&moving(0.6, 9.0)), None, Vec3::new(0.0, 0.0, 2.5), Some(&t));
+        let yaw = |s: &mut Selector, m: f32, now: f64| s.select(now, Desired::Follow, Some(&moving(m, 9.5)), None, Vec3::zeros(), Some(&t)).0.unwrap().yaw;
+        assert!(yaw(&mut s, 0.6, 10.0).abs() < 1e-5, "0.6 m: travel");
+        assert!(yaw(&mut s, 0.4, 10.1).abs() < 1e-5, "0.4 m after travel: still travel");
+        assert!(yaw(&mut s, 0.2, 10.2) > 1.0, "0.2 m: the target");
+        assert!(yaw(&mut s, 0.4, 10.3) > 1.0, "0.4 m after the target: still the target");
+        assert!(yaw(&mut s, 0.6, 10.4).abs() < 1e-5, "0.6 m: travel again");
     }
 }
