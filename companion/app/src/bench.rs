@@ -206,7 +206,7 @@ pub fn evaluate(a: &BenchArgs, groups: &[Group]) -> Result<(Vec<EpisodeRow>, Vec
                     .then(|| TrailGuide::new(gr.mission.rollout.dt, scene.uav_radius, gr.mission.rollout.track_tolerance));
                 let opts = RolloutOptions {
                     trail_guide,
-                    shaping: shaping.map(|s| s.shaping(&setup)),
+                    shaping: shaping.map(|s| s.shaping(&setup, planner.as_ref())),
                     reject_infeasible: shaping.is_some(),
                     replan_from_plan_within_m: shaping.map_or(flown.replan_from_plan_within_m, |s| s.replan_from_plan_within_m),
                     ..opts

@@ -185,7 +185,7 @@ pub fn run_episode(
         let plan = predict_and_plan(&setup, &obs, planner, predictor, replan, opts.future_bias);
         res.replan_seconds.push(clock.now_secs() - started);
         let plan = match &opts.shaping {
-            Some(s) => plan.map(|p| s.apply(p, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -frame.origin.z, obs.history.last().copied().unwrap_or(obs.uav.position))),
+            Some(s) => plan.map(|p| s.apply(p, &obs, r.dt)),
             None => plan,
         };
         let plan = plan.map(|p| p.iter().map(|q| frame.point_to_world(q)).collect::<Vec<Vec3>>()).and_then(|w| {

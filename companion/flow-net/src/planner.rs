@@ -329,4 +329,8 @@ impl Planner for FlowPlanner {
     fn set_max_step(&mut self, max_step: f32) {
         self.config = self.config.with_max_step(max_step);
     }
+
+    fn unseen_margin(&self) -> Option<f32> {
+        self.config.unseen_margin()
+    }
 }

@@ -91,13 +91,15 @@ impl FlightShaping {
         }
     }
 
-    /// The easing, smoothing and catching up every plan gets before it is streamed, for a vehicle
-    /// of `setup`; the floor of easing and smoothing is the RSEPSS d_safe + `clearance_margin_m`.
-    pub fn shaping(&self, setup: &ReplanSetup) -> Shaping {
+    /// The easing, smoothing and catching up every plan of `planner` gets before it is streamed,
+    /// for a vehicle of `setup`; the floor of easing and smoothing is the RSEPSS d_safe +
+    /// `clearance_margin_m`, and seen space bounds them as it bounds the planner's repair.
+    pub fn shaping(&self, setup: &ReplanSetup, planner: &dyn Planner) -> Shaping {
         let floor = crate::flow::rsepss::RsepssConfig::default().d_safe + self.clearance_margin_m;
         Shaping {
             catch_up: self.catch_up.then_some(CatchUp { beyond_m: setup.rollout.track_tolerance, speed: setup.max_speed, accel: CATCH_UP_ACCEL, floor_m: floor, lag_s: self.catch_up_lag_s }),
             ease_in_steps: self.ease_in_steps,
+            unseen_margin: planner.unseen_margin(),
             smooth: SmoothConfig {
                 iterations: self.smooth_iterations,
                 max_shift: self.smooth_max_shift_m,

@@ -15,7 +15,9 @@
 //! obstacle model unless the plan already was. It also stays within `max_shift` of the planned point,
 //! so the plan's intent (which side of a tree) is kept.
 use crate::catch_up::CatchUp;
+use crate::observe::Observation;
 use crate::safety::clearance::{self, Clearance, Geometry};
+use crate::safety::seen_space::SeenSpace;
 use fafp_types::Vec3;
 
 /// How a plan is shaped before it is flown: eased in from the start velocity, then smoothed. One
@@ -28,6 +30,12 @@ pub struct Shaping {
     pub smooth: SmoothConfig,
     /// Last, the plan retimed along its own path while the target is far ([`crate::catch_up`]).
     pub catch_up: Option<CatchUp>,
+    /// The planner's unseen-space margin ([`fafp_types::planner::Planner::unseen_margin`]): with
+    /// views in the observation, the edge of seen space counts as a surface for the floors above,
+    /// as it does for the planner's repair, so shaping never moves a waypoint farther out of what
+    /// the sensor has seen (a 0.8 m smoothing shift took prefixes out of it in flight). None: only
+    /// obstacles count.
+    pub unseen_margin: Option<f32>,
 }
 
 impl Shaping {
@@ -35,19 +43,29 @@ impl Shaping {
         self.ease_in_steps == 0 && self.smooth.iterations == 0 && self.catch_up.is_none()
     }
 
-    /// `traj` = the plan's H waypoints after the start `p0` moving at `v0`, in the frame of
-    /// `obstacles` (the planner's ego frame, ground at `ground_z`); `target` = the target's current
-    /// position in that frame. The obstacle model (the one the flow planners' repair uses) is built
-    /// only when something is on.
-    pub fn apply(&self, traj: Vec<Vec3>, p0: Vec3, v0: Vec3, dt: f32, obstacles: &[Vec3], ground_z: f32, target: Vec3) -> Vec<Vec3> {
+    /// `traj` = the plan's H waypoints after `obs.uav`'s position, in `obs`'s ego frame, `dt` apart.
+    /// The obstacle model (the one the flow planners' repair uses, with seen space when
+    /// `unseen_margin` is set and `obs` has views) is built only when something is on.
+    pub fn apply(&self, traj: Vec<Vec3>, obs: &Observation, dt: f32) -> Vec<Vec3> {
         if self.is_off() {
             return traj;
         }
-        let model = clearance::build(obstacles, ground_z, Geometry::default());
-        let eased = ease_in(&traj, p0, v0, dt, self.ease_in_steps, model.as_ref(), self.smooth.min_clearance);
-        let shaped = smooth(&eased, p0, v0, dt, model.as_ref(), &self.smooth);
+        let (p0, v0) = (obs.uav.position, obs.uav.velocity);
+        let target = obs.history.last().copied().unwrap_or(p0);
+        let obstacles = clearance::build(&obs.obstacles, -obs.frame.origin.z, Geometry::default());
+        let floor = self.smooth.min_clearance;
+        let seen = match self.unseen_margin {
+            Some(m) if !obs.views.is_empty() => Some(SeenSpace::new(obstacles.as_ref(), &obs.views, p0, m, floor - m)),
+            _ => None,
+        };
+        let model: &dyn Clearance = match &seen {
+            Some(s) => s,
+            None => obstacles.as_ref(),
+        };
+        let eased = ease_in(&traj, p0, v0, dt, self.ease_in_steps, model, floor);
+        let shaped = smooth(&eased, p0, v0, dt, model, &self.smooth);
         match &self.catch_up {
-            Some(c) => c.apply(shaped, p0, v0, dt, target, model.as_ref()),
+            Some(c) => c.apply(shaped, p0, v0, dt, target, model),
             None => shaped,
         }
     }
@@ -161,6 +179,9 @@ mod tests {
     use crate::safety::clearance::{Cylinders, Points};
     use crate::safety::cylinder_fit::Cylinder;
     use fafp_types::rng::Rng;
+    use fafp_types::ego::EgoFrame;
+    use fafp_types::planner::SensorView;
+    use fafp_types::vehicle::{Limits, UavState};
 
     fn jagged(rng: &mut Rng) -> Vec<Vec3> {
         (1..=32).map(|k| Vec3::new(0.6 * k as f32, 0.15 * rng.normal() as f32, 0.05 * rng.normal() as f32)).collect()
@@ -240,12 +261,36 @@ mod tests {
     fn shaping_eases_in_then_smooths_and_off_is_the_plan() {
         let (new, v0) = turn();
         let smooth_cfg = SmoothConfig { iterations: 30, ..Default::default() };
-        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg, catch_up: None };
+        let on = Shaping { ease_in_steps: 3, smooth: smooth_cfg, catch_up: None, unseen_margin: None };
         let none = Points(&[]);
         let by_hand = smooth(&ease_in(&new, Vec3::zeros(), v0, 0.2, 3, &none, smooth_cfg.min_clearance), Vec3::zeros(), v0, 0.2, &none, &smooth_cfg);
-        assert_eq!(on.apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0, Vec3::zeros()), by_hand);
+        let obs = observation(v0, vec![]);
+        assert_eq!(on.apply(new.clone(), &obs, 0.2), by_hand);
         assert_ne!(by_hand, new, "the test's plan must change");
         assert!(Shaping::default().is_off());
-        assert_eq!(Shaping::default().apply(new.clone(), Vec3::zeros(), v0, 0.2, &[], 0.0, Vec3::zeros()), new);
+        assert_eq!(Shaping::default().apply(new.clone(), &obs, 0.2), new);
+    }
+
+    fn observation(v0: Vec3, views: Vec<SensorView>) -> Observation {
+        let limits = Limits { max_speed: 4.0, max_accel: 5.0, z_min: -1.5, z_max: 3.5, altitude: 0.0 };
+        Observation { frame: EgoFrame::new(Vec3::zeros(), 0.0), history: vec![Vec3::new(8.0, 0.0, 0.0)], obstacles: vec![], views, uav: UavState { position: Vec3::zeros(), velocity: v0, acceleration: Vec3::zeros() }, limits }
+    }
+
+    #[test]
+    fn smoothing_keeps_what_it_moves_inside_seen_space() {
+        // A plan that steps sideways out of a narrow view ahead: smoothing alone straightens it
+        // (moving points out to the side); with the unseen margin no point ends farther outside
+        // the view than the plan put it.
+        let view = SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 10f32.to_radians(), range: 8.0 };
+        let plan: Vec<Vec3> = (1..=64).map(|k| Vec3::new(0.3 * k as f32, if k % 2 == 0 { 0.6 } else { -0.6 } * (k as f32 / 64.0), 0.0)).collect();
+        let smooth_cfg = SmoothConfig { iterations: 200, max_shift: 0.8, ..Default::default() };
+        let v0 = Vec3::new(0.0, 1.5, 0.0);
+        let obs = observation(v0, vec![view]);
+        let off = Shaping { smooth: smooth_cfg, ..Default::default() }.apply(plan.clone(), &obs, 0.2);
+        let on = Shaping { smooth: smooth_cfg, unseen_margin: Some(0.25), ..Default::default() }.apply(plan.clone(), &obs, 0.2);
+        let depth = |q: &Vec3| crate::safety::seen_space::view_depth([q.x, q.y], &view).0.max(0.25 - q.xy().norm());
+        let worst = |t: &[Vec3]| t.iter().zip(&plan).map(|(a, b)| depth(b).min(0.0) - depth(a).min(0.0)).fold(0.0f32, f32::max);
+        assert!(worst(&off) > 0.05, "without the margin smoothing moves points out of the view ({})", worst(&off));
+        assert!(worst(&on) <= 1e-4, "with it none ends farther out ({})", worst(&on));
     }
 }

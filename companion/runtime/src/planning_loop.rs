@@ -55,7 +55,7 @@ impl Planning {
             period_s,
             min_period_s: cfg.planning.min_period_s,
             replan_from_plan_within_m: cfg.planning.replan_from_plan_within_m,
-            shaping: cfg.planning.flight_shaping().shaping(&setup),
+            shaping: cfg.planning.flight_shaping().shaping(&setup, planner.as_ref()),
             trail_guide,
             fence: (clamp.box_min, clamp.box_max),
             setup,
@@ -150,8 +150,7 @@ pub fn replan(p: &mut Planning, input: &ReplanInput) -> Replanned {
     let latency_s = started.elapsed().as_secs_f64();
     // Post-process (easing, smoothing) and check that the vehicle can fly the plan's prefix.
     let result = result.and_then(|ego| {
-        let target = obs.history.last().copied().unwrap_or(obs.uav.position);
-        let ego = p.shaping.apply(ego, obs.uav.position, obs.uav.velocity, r.dt, &obs.obstacles, -obs.frame.origin.z, target);
+        let ego = p.shaping.apply(ego, &obs, r.dt);
         let mut pts = Vec::with_capacity(ego.len() + 1);
         pts.push(uav.position);
         pts.extend(ego.iter().map(|q| obs.frame.point_to_world(q)));

@@ -39,6 +39,8 @@ pub struct ReplayedPlan {
     pub from_plan: bool,
     /// Distance (m) from the start state to the newest target sample.
     pub target_distance_m: f32,
+    /// The replayed plan's start and first 8 waypoints (scene ENU, m); empty when rejected.
+    pub prefix: Vec<[f32; 3]>,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -189,6 +191,7 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                     replayed: String::new(),
                     max_diff_m: None,
                     prefix_speeds: vec![],
+                    prefix: vec![],
                     from_plan: planned.is_some_and(|p| p.position == start.position),
                     target_distance_m: (target - start.position).xy().norm(),
                 };
@@ -196,6 +199,7 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                     Ok(pts) => {
                         row.replayed = "plan".into();
                         row.prefix_speeds = speeds(&pts, dt);
+                        row.prefix = pts.iter().take(9).map(|p| [p.x, p.y, p.z]).collect();
                         if let Ok(l) = &logged {
                             row.max_diff_m = Some(l.iter().zip(&pts).map(|(a, b)| (a - b).norm() as f64).fold(0.0, f64::max) + if l.len() == pts.len() { 0.0 } else { f64::INFINITY });
                         }

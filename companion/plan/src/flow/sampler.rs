@@ -174,6 +174,14 @@ impl SamplerConfig {
         self
     }
 
+    /// The repair's unseen-space margin (m), for the repairs that keep to seen space.
+    pub fn unseen_margin(&self) -> Option<f32> {
+        match self.safety {
+            Safety::Embedded(r) | Safety::PostHoc(r) => r.unseen_margin,
+            _ => None,
+        }
+    }
+
     /// The same configuration with `margin` (m) added to its safety distances.
     pub fn with_clearance_margin(mut self, margin: f32) -> Self {
         let m = margin.max(0.0);
@@ -291,6 +299,10 @@ impl Planner for FlowPlanner {
 
     fn set_max_step(&mut self, max_step: f32) {
         self.config = self.config.with_max_step(max_step);
+    }
+
+    fn unseen_margin(&self) -> Option<f32> {
+        self.config.unseen_margin()
     }
 }
 
