@@ -90,7 +90,7 @@ pub fn run(a: LogArgs) -> Result<()> {
                 let sp: Vec<String> = p.prefix_speeds.iter().map(|v| format!("{v:.1}")).collect();
                 println!("{:>6.1}  {:>8}  {:>9}  {:>6}  {:>7.1}  {}{}", p.t, short(&p.logged), short(&p.replayed), diff, p.target_distance_m, sp.join(" "), if p.replayed == "plan" { String::new() } else { format!("  ({})", p.replayed) });
             }
-            println!("{} replans: same outcome {}, same plan (within 1 cm) {}; rejected: logged {}, replayed {}", s.replans, s.same_outcome, s.same_plan, s.logged_failures, s.replayed_failures);
+            println!("{} replans: same outcome {}, same plan (within 1 cm) {}; rejected: logged {}, replayed {}; prefixes more than {} m outside seen space: {}", s.replans, s.same_outcome, s.same_plan, s.logged_failures, s.replayed_failures, fafp_runtime::replay::OUTSIDE_SEEN_M, s.outside_seen);
             Ok(())
         }
     }

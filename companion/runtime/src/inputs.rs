@@ -14,6 +14,15 @@ use fafp_types::Vec3;
 use serde::Serialize;
 use std::collections::VecDeque;
 
+/// Views from origins this close (m) and headings this close (deg) to a newer view's count as that
+/// view ([`InputStore::recent_views`]).
+pub const SAME_VIEW_M: f32 = 0.2;
+pub const SAME_VIEW_DEG: f32 = 3.0;
+
+fn wrap_angle(a: f32) -> f32 {
+    (a + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI
+}
+
 /// Outcome of one ingested payload.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ingest {
@@ -214,13 +223,22 @@ impl InputStore {
 
     /// The fields of view (world frame) of the clouds the planner's points come from (measured within
     /// `point_buffer_s` of `now`), with the configured `lidar_hfov_deg` and `lidar_range_m`; none when
-    /// the field of view is unknown (0).
+    /// the field of view is unknown (0). A view from within [`SAME_VIEW_M`] and [`SAME_VIEW_DEG`] of a
+    /// newer one is left out: a hovering vehicle's 30 scans of 3 s are then a few views, and leaving
+    /// one out only shrinks seen space, never grows it.
     pub fn recent_views(&self, now: f64) -> Vec<SensorView> {
         if self.cfg.lidar_hfov_deg <= 0.0 {
             return vec![];
         }
         let (half_fov, range) = (0.5 * self.cfg.lidar_hfov_deg.to_radians(), self.cfg.lidar_range_m);
-        self.scan_poses(now, self.cfg.point_buffer_s).into_iter().map(|(origin, heading)| SensorView { origin, heading, half_fov, range }).collect()
+        let mut kept: Vec<SensorView> = vec![];
+        for (origin, heading) in self.scan_poses(now, self.cfg.point_buffer_s).into_iter().rev() {
+            let same = |v: &SensorView| (v.origin - origin).norm() < SAME_VIEW_M && wrap_angle(v.heading - heading).abs() < SAME_VIEW_DEG.to_radians();
+            if !kept.iter().any(same) {
+                kept.push(SensorView { origin, heading, half_fov, range });
+            }
+        }
+        kept
     }
 
     /// World points from clouds measured within `point_buffer_s` of `now`.
@@ -313,6 +331,26 @@ mod tests {
         assert_eq!(s.counts.empty_clouds, 1);
         assert_eq!(s.recent_points(101.6).len(), 0);
         assert_eq!(s.staleness(101.6), Some(Staleness::NoTarget));
+    }
+
+    #[test]
+    fn near_identical_views_count_once() {
+        let mut s = store();
+        let yaw = |deg: f64| [(deg.to_radians() / 2.0).cos(), 0.0, 0.0, (deg.to_radians() / 2.0).sin()];
+        // Hovering: 0.05 m and 1 degree apart, then a turn to 10 degrees, then a move of 0.5 m.
+        s.ingest_cloud(&encode_cloud(100.0, [0.0, 0.0, 2.5], yaw(0.0), &[]), 100.0);
+        s.ingest_cloud(&encode_cloud(100.1, [0.05, 0.0, 2.5], yaw(1.0), &[]), 100.1);
+        s.ingest_cloud(&encode_cloud(100.2, [0.05, 0.0, 2.5], yaw(10.0), &[]), 100.2);
+        s.ingest_cloud(&encode_cloud(100.3, [0.55, 0.0, 2.5], yaw(10.0), &[]), 100.3);
+        let v = s.recent_views(100.3);
+        assert_eq!(v.len(), 3, "{v:?}");
+        assert!((v[0].origin.x - 0.55).abs() < 1e-6, "the newest first");
+        assert!((v[2].heading - 1f32.to_radians()).abs() < 1e-5, "the newer of the two near-identical views is kept");
+        // Headings across ±180 degrees are near too.
+        let mut s = store();
+        s.ingest_cloud(&encode_cloud(100.0, [0.0, 0.0, 2.5], yaw(179.0), &[]), 100.0);
+        s.ingest_cloud(&encode_cloud(100.1, [0.0, 0.0, 2.5], yaw(-179.0), &[]), 100.1);
+        assert_eq!(s.recent_views(100.1).len(), 1);
     }
 
     #[test]

@@ -21,6 +21,9 @@ use crate::vehicle::VehicleState;
 use fafp_types::vehicle::UavState;
 use fafp_types::Vec3;
 use serde::Serialize;
+use fafp_plan::safety::clearance::Points;
+use fafp_plan::safety::seen_space::SeenSpace;
+use fafp_types::planner::SensorView;
 
 /// One logged replan and its replay.
 #[derive(Clone, Debug, Serialize)]
@@ -41,6 +44,10 @@ pub struct ReplayedPlan {
     pub target_distance_m: f32,
     /// The replayed plan's start and first 8 waypoints (scene ENU, m); empty when rejected.
     pub prefix: Vec<[f32; 3]>,
+    /// How far the farthest of those 8 waypoints lies outside the space the lidar had seen (the
+    /// views given to the planner, and the planner's `unseen_margin` disc about the start; m, 0
+    /// inside); None when rejected or no views were known.
+    pub outside_seen_m: Option<f32>,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -52,6 +59,8 @@ pub struct ReplaySummary {
     pub same_plan: usize,
     pub logged_failures: usize,
     pub replayed_failures: usize,
+    /// Replayed plans whose prefix leaves seen space by more than [`OUTSIDE_SEEN_M`].
+    pub outside_seen: usize,
     pub plans: Vec<ReplayedPlan>,
 }
 
@@ -137,6 +146,22 @@ fn events(bytes: &[u8]) -> Result<Vec<(f64, Event)>> {
     Ok(out)
 }
 
+/// A replayed prefix farther than this outside seen space is counted (m): beyond the 0.05 m the
+/// prefix guard of `ours` allows, with slack.
+pub const OUTSIDE_SEEN_M: f32 = 0.1;
+
+/// How far the farthest of the first 8 waypoints after `pts[0]` lies outside the union of `views`
+/// and the disc of radius `disc` about `pts[0]` (m, 0 inside; None without views).
+fn outside_seen(pts: &[Vec3], views: &[SensorView], disc: f32) -> Option<f32> {
+    let start = *pts.first()?;
+    if views.is_empty() {
+        return None;
+    }
+    let none = Points(&[]);
+    let seen = SeenSpace::new(&none, views, start, disc, 0.0);
+    Some(pts.iter().skip(1).take(8).map(|q| (-seen.depth(q).0).max(0.0)).fold(0.0, f32::max))
+}
+
 fn speeds(pts: &[Vec3], dt: f32) -> Vec<f32> {
     pts.windows(2).take(8).map(|w| (w[1] - w[0]).norm() / dt).collect()
 }
@@ -192,6 +217,7 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                     max_diff_m: None,
                     prefix_speeds: vec![],
                     prefix: vec![],
+                    outside_seen_m: None,
                     from_plan: planned.is_some_and(|p| p.position == start.position),
                     target_distance_m: (target - start.position).xy().norm(),
                 };
@@ -200,6 +226,8 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                         row.replayed = "plan".into();
                         row.prefix_speeds = speeds(&pts, dt);
                         row.prefix = pts.iter().take(9).map(|p| [p.x, p.y, p.z]).collect();
+                        row.outside_seen_m = outside_seen(&pts, &views, planning.planner.unseen_margin().unwrap_or(0.0));
+                        out.outside_seen += usize::from(row.outside_seen_m.is_some_and(|m| m > OUTSIDE_SEEN_M));
                         if let Ok(l) = &logged {
                             row.max_diff_m = Some(l.iter().zip(&pts).map(|(a, b)| (a - b).norm() as f64).fold(0.0, f64::max) + if l.len() == pts.len() { 0.0 } else { f64::INFINITY });
                         }
