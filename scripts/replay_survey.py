@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Replay every run of one or more harness sweeps (`companion log replay --json`) and count, over all
-replans, the rejected ones and the slow prefixes (mean speed of the first 4 steps below 1 m/s), with
-and without the target more than 6 m away.
+replans, the rejected ones, the slow prefixes (mean speed of the first 4 steps below 1 m/s), with
+and without the target more than 6 m away, and the prefixes that leave seen space by more than 0.1 m
+(`outside_seen_m`: the first 8 waypoints against the views the planner was given).
 
     scripts/replay_survey.py SWEEP_DIR... [--companion target/release/companion] [-- REPLAY_ARGS...]
 
@@ -23,7 +24,7 @@ def main(argv=None) -> int:
     ap.add_argument("sweeps", nargs="+", type=Path)
     ap.add_argument("--companion", default="target/release/companion")
     a = ap.parse_args(own)
-    replans = rejected = slow = far_slow = runs = 0
+    replans = rejected = slow = far_slow = runs = outside = 0
     for sweep in a.sweeps:
         for run in sorted((sweep / "runs").iterdir()):
             log, scene = run / "flight.mcap", run / "scene.json"
@@ -41,11 +42,13 @@ def main(argv=None) -> int:
                 if p["replayed"] != "plan":
                     rejected += 1
                     continue
+                outside += (p.get("outside_seen_m") or 0.0) > 0.1
                 first = p["prefix_speeds"][:4]
                 if first and sum(first) / len(first) < 1.0:
                     slow += 1
                     far_slow += p["target_distance_m"] > 6.0
-    print(f"{runs} runs, {replans} replans: rejected {rejected}, slow prefixes {slow}, of them with the target > 6 m away {far_slow}")
+    print(f"{runs} runs, {replans} replans: rejected {rejected}, slow prefixes {slow}, of them with the target > 6 m away {far_slow}; "
+          f"prefixes more than 0.1 m outside seen space {outside}")
     return 0
 
 

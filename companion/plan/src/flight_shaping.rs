@@ -41,10 +41,19 @@ pub struct FlightShaping {
     /// / this (s) faster than planned: PX4's lag turns a speed-up into cross-track error.
     #[serde(default = "d_catch_up_lag")]
     pub catch_up_lag_s: f32,
+    /// With a planner that keeps its prefix inside seen space (`unseen_margin`), easing, smoothing
+    /// and catching up keep to it too ([`Shaping::unseen_margin`]). false = they measure obstacles
+    /// only (the ablation: 192 of 1081 replayed real-PX4 prefixes then left seen space).
+    #[serde(default = "d_true")]
+    pub seen_space: bool,
 }
 
 fn d_catch_up_lag() -> f32 {
     CATCH_UP_LAG_S
+}
+
+fn d_true() -> bool {
+    true
 }
 
 impl Default for FlightShaping {
@@ -59,6 +68,7 @@ impl Default for FlightShaping {
             trail_guide: false,
             catch_up: false,
             catch_up_lag_s: CATCH_UP_LAG_S,
+            seen_space: true,
         }
     }
 }
@@ -99,7 +109,7 @@ impl FlightShaping {
         Shaping {
             catch_up: self.catch_up.then_some(CatchUp { beyond_m: setup.rollout.track_tolerance, speed: setup.max_speed, accel: CATCH_UP_ACCEL, floor_m: floor, lag_s: self.catch_up_lag_s }),
             ease_in_steps: self.ease_in_steps,
-            unseen_margin: planner.unseen_margin(),
+            unseen_margin: planner.unseen_margin().filter(|_| self.seen_space),
             smooth: SmoothConfig {
                 iterations: self.smooth_iterations,
                 max_shift: self.smooth_max_shift_m,

@@ -277,6 +277,10 @@ pub struct PlanningCfg {
     /// / this (s) faster than planned.
     #[serde(default = "d_catch_up_lag")]
     pub catch_up_lag_s: f32,
+    /// Easing, smoothing and catching up keep to seen space as a planner with `unseen_margin`
+    /// (`ours`) does (`fafp_plan::smoothing::Shaping::unseen_margin`); false = obstacles only.
+    #[serde(default = "d_true")]
+    pub shaping_in_seen_space: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -604,6 +608,7 @@ impl PlanningCfg {
             trail_guide: self.trail_guide,
             catch_up: self.catch_up,
             catch_up_lag_s: self.catch_up_lag_s,
+            seen_space: self.shaping_in_seen_space,
         }
     }
 
@@ -614,11 +619,11 @@ impl PlanningCfg {
         if own != FlightShaping::default() && own != s {
             return Err(field_err(
                 "planning",
-                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s) too: keep one",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space) too: keep one",
             ));
         }
-        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s } = s;
-        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, ..self.clone() };
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, seen_space } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space: seen_space, ..self.clone() };
         Ok(())
     }
 }
