@@ -8,6 +8,7 @@ use crate::codec::cloud::{decode_cloud, CloudObs};
 use crate::codec::track::{decode_track, TrackObs};
 use crate::codec::{Reject, RejectLog, StampGate};
 use crate::config::InputsCfg;
+use crate::frames::wrap_pi;
 use crate::obstacle_memory::ObstacleMemory;
 use fafp_types::planner::SensorView;
 use fafp_types::Vec3;
@@ -18,10 +19,6 @@ use std::collections::VecDeque;
 /// view ([`InputStore::recent_views`]).
 pub const SAME_VIEW_M: f32 = 0.2;
 pub const SAME_VIEW_DEG: f32 = 3.0;
-
-fn wrap_angle(a: f32) -> f32 {
-    (a + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI
-}
 
 /// Outcome of one ingested payload.
 #[derive(Clone, Debug, PartialEq)]
@@ -233,7 +230,7 @@ impl InputStore {
         let (half_fov, range) = (0.5 * self.cfg.lidar_hfov_deg.to_radians(), self.cfg.lidar_range_m);
         let mut kept: Vec<SensorView> = vec![];
         for (origin, heading) in self.scan_poses(now, self.cfg.point_buffer_s).into_iter().rev() {
-            let same = |v: &SensorView| (v.origin - origin).norm() < SAME_VIEW_M && wrap_angle(v.heading - heading).abs() < SAME_VIEW_DEG.to_radians();
+            let same = |v: &SensorView| (v.origin - origin).norm() < SAME_VIEW_M && wrap_pi(v.heading - heading).abs() < SAME_VIEW_DEG.to_radians();
             if !kept.iter().any(same) {
                 kept.push(SensorView { origin, heading, half_fov, range });
             }

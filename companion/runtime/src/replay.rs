@@ -18,12 +18,12 @@ use crate::mcap_log::Topic;
 use crate::planning_loop::{self, Planning, ReplanInput};
 use crate::timed_plan::TimedPlan;
 use crate::vehicle::VehicleState;
-use fafp_types::vehicle::UavState;
-use fafp_types::Vec3;
-use serde::Serialize;
 use fafp_plan::safety::clearance::Points;
 use fafp_plan::safety::seen_space::SeenSpace;
 use fafp_types::planner::SensorView;
+use fafp_types::vehicle::UavState;
+use fafp_types::Vec3;
+use serde::Serialize;
 
 /// One logged replan and its replay.
 #[derive(Clone, Debug, Serialize)]

@@ -119,7 +119,16 @@ impl<'a> SeenSpace<'a> {
         let p = [q.x, q.y];
         let a = [self.vehicle.x, self.vehicle.y];
         let disc = (self.margin - dist(p, a), unit(p, a, [1.0, 0.0]));
-        let (d, u) = self.sectors.iter().map(|s| s.depth(p)).fold(disc, |best, x| if x.0 > best.0 { x } else { best });
+        // A sector's depth is at most its range less the distance to its origin, so a sector whose
+        // bound does not beat the deepest so far is skipped (the same result, fewer trig calls: shaping
+        // asks this for every waypoint of every smoothing step).
+        let (d, u) = self.sectors.iter().fold(disc, |best, s| {
+            if s.range - dist(p, s.o) <= best.0 {
+                return best;
+            }
+            let x = s.depth(p);
+            if x.0 > best.0 { x } else { best }
+        });
         (d, Vec3::new(u[0], u[1], 0.0))
     }
 }
