@@ -413,6 +413,11 @@ pub struct CollisionPreventionCfg {
     /// at most this fast (m/s); 0 = no push (the approach stops, nothing more).
     #[serde(default = "d_cp_push_speed")]
     pub push_away_speed: f32,
+    /// Collision prevention also reads the planner's obstacle memory (`inputs.obstacle_memory_s`):
+    /// points seen before `memory_s` that lie within its range still count. false = the `memory_s`
+    /// clouds only.
+    #[serde(default = "d_true")]
+    pub use_obstacle_memory: bool,
     /// Passing by: an obstacle outside the stop distance limits nothing while the straight paths
     /// ahead of the commanded and the measured velocity keep more than the stop distance +
     /// pass_by_margin_m from all its points (a gap's edges, a tree beside the path), and points count
@@ -569,7 +574,7 @@ fn d_cp_max_shift() -> f32 { 1.0 }
 fn d_cp_memory() -> f64 { 8.0 }
 fn d_cp_sensor_hfov() -> f32 { 0.0 }
 fn d_cp_sensor_range() -> f32 { 8.0 }
-fn d_cp_push_speed() -> f32 { 0.3 }
+fn d_cp_push_speed() -> f32 { 0.6 }
 fn d_cp_pass_by_margin() -> f32 { 0.25 }
 fn d_cp_velocity_gain() -> f32 { 1.8 }
 fn d_target_stale() -> f64 { 1.0 }

@@ -212,6 +212,19 @@ impl InputStore {
         self.points_within(now, window_s).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
     }
 
+    /// [`Self::points_near`], then the remembered points ([`ObstacleMemory`], `obstacle_memory_s`)
+    /// last seen before `window_s` within `radius` of `center`: collision prevention's view when it
+    /// shares the planner's obstacle memory (a trunk seen 10 s ago, beside a vehicle drifting
+    /// backwards into it, is then still a plane).
+    pub fn points_near_remembered(&self, now: f64, window_s: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
+        let mut out = self.points_near(now, window_s, center, radius);
+        if let Some(m) = &self.memory {
+            let r2 = radius * radius;
+            out.extend(m.older_near(now, window_s, center, radius).filter(|p| (*p - center).norm_squared() <= r2).copied());
+        }
+        out
+    }
+
     /// Where the sensor was and which way it looked (position, heading) for every cloud measured
     /// within `window_s` of `now`: what collision prevention counts as seen.
     pub fn scan_poses(&self, now: f64, window_s: f64) -> Vec<(Vec3, f32)> {
@@ -385,5 +398,19 @@ mod tests {
         assert_eq!(s.points_near(108.5, 8.0, &Vec3::zeros(), 3.0).len(), 1, "and go after 8 s");
         // Asking for less than is kept is honoured.
         assert_eq!(s.points_near(108.5, 1.0, &Vec3::zeros(), 3.0).len(), 0);
+    }
+
+    #[test]
+    fn collision_prevention_can_read_the_obstacle_memory() {
+        // Seen at 100 s, gone from the 8 s cloud window at 110 s, still remembered (30 s).
+        let mut s = store().keep_points_s(8.0);
+        let id = [1.0, 0.0, 0.0, 0.0];
+        s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0], [2.9, 0.0, 2.0]]), 100.0);
+        s.ingest_cloud(&encode_cloud(110.0, [0.0; 3], id, &[[0.0, 2.0, 0.0]]), 110.0);
+        assert_eq!(s.points_near(110.0, 8.0, &Vec3::zeros(), 3.0).len(), 1);
+        let near = s.points_near_remembered(110.0, 8.0, &Vec3::zeros(), 3.0);
+        assert_eq!(near.len(), 2, "the remembered point within 3 m (in 3-D) joins the fresh one: {near:?}");
+        assert!(near.iter().any(|p| (p.x - 1.0).abs() < 0.06 && p.y.abs() < 0.06));
+        assert_eq!(s.points_near_remembered(140.5, 8.0, &Vec3::zeros(), 3.0).len(), 0, "forgotten after obstacle_memory_s");
     }
 }

@@ -215,7 +215,11 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                         // The scan poses only when the unseen-space limit reads them (off by default).
                         let (near, scans) = {
                             let inp = lock(&shared.inputs);
-                            (inp.points_near(now, cpc.memory_s, &p, cp::reach(&cp_params, &p, &v, (&sp.position, &sp.velocity))), cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
+                            {
+                                let reach = cp::reach(&cp_params, &p, &v, (&sp.position, &sp.velocity));
+                                let near = if cpc.use_obstacle_memory { inp.points_near_remembered(now, cpc.memory_s, &p, reach) } else { inp.points_near(now, cpc.memory_s, &p, reach) };
+                                (near, cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
+                            }
                         };
                         // Passing by along the tracked path reads the plan from the setpoint's time on.
                         let ahead = plan.as_deref().filter(|_| cp_params.pass_by_tracked).map(|pl| {
