@@ -7,8 +7,11 @@ this script compares the two while the vehicle is above 1.5 m. It first removes 
 fits best (0–0.3 s), then prints the estimate − truth error (ENU, m): its bias over the flight, the
 std of the wander about that bias, and the wander's correlation time (where its autocorrelation falls
 below 1/e). sitl_harness/params.py EstimatorParams holds the fit (docs/results/px4_estimator_error).
+With --drift it also prints how far the horizontal error moves over a lag (|e(t) − e(t − lag)|,
+median and p95 over all runs): how far a point placed with the estimate `lag` seconds ago may be off
+now, what collision prevention's drift budget covers (docs/results/cp_drift_budget).
 
-    .venv/bin/python scripts/px4_estimator_error.py OUT/px4_shipped OUT/px4_shipped_10_19
+    .venv/bin/python scripts/px4_estimator_error.py OUT/px4_shipped OUT/px4_shipped_10_19 [--drift]
 """
 
 import argparse
@@ -22,8 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl_harness"))
 from sitl_harness.faults import read_mcap  # noqa: E402
 
 
+DRIFT_LAGS_S = (0.2, 0.5, 1, 2, 3, 5, 8, 10, 15)
+
+
 def run_error(run: Path):
-    """(lag s, bias ENU, wander std ENU, correlation time ENU) of one run, or None without logs."""
+    """(lag s, bias ENU, wander std ENU, correlation time ENU, error every 0.1 s ENU) of one run, or
+    None without logs."""
     if not (run / "flight.mcap").exists() or not (run / "truth.mcap").exists():
         return None
     truth = [json.loads(d) for t, _, d in read_mcap(run / "truth.mcap") if t == "/truth/uav"]
@@ -53,12 +60,13 @@ def run_error(run: Path):
         x = d[:, i]
         ac = [(x[:-k] * x[k:]).mean() / x.var() for k in range(1, min(200, len(x) - 1))]
         taus.append(next((k * 0.1 for k, a in enumerate(ac, 1) if a < np.exp(-1)), float("nan")))
-    return lag, bias, d.std(axis=0), np.array(taus)
+    return lag, bias, d.std(axis=0), np.array(taus), e
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweeps", nargs="+", type=Path, help="folders of real-PX4 sweeps (each with runs/*/)")
+    p.add_argument("--drift", action="store_true", help="also the drift of the horizontal error over lags")
     a = p.parse_args(argv)
     rows = []
     print("| run | receive lag (s) | bias E / N / U (m) | wander std E / N / U (m) | correlation time E / N / U (s) |")
@@ -69,7 +77,7 @@ def main(argv=None) -> int:
             if r is None:
                 continue
             rows.append(r)
-            lag, b, s, tau = r
+            lag, b, s, tau, _ = r
             f = lambda v, n=3: " / ".join(f"{x:.{n}f}" for x in v)  # noqa: E731
             print(f"| {sweep.name}/{run.name} | {lag:.2f} | {f(b)} | {f(s)} | {f(tau, 1)} |")
     if not rows:
@@ -81,6 +89,12 @@ def main(argv=None) -> int:
     print(f"\n{len(rows)} runs. Bias E/N/U mean {np.round(b.mean(0), 3).tolist()} m, std across runs "
           f"{np.round(b.std(0), 3).tolist()} m; wander std mean {np.round(s.mean(0), 3).tolist()} m; "
           f"correlation time median {np.round(np.nanmedian(tau, axis=0), 1).tolist()} s.")
+    if a.drift:
+        print("\n| lag (s) | horizontal drift, median (m) | p95 (m) |\n|---|---|---|")
+        for lag in DRIFT_LAGS_S:
+            k = int(round(lag / 0.1))
+            d = np.concatenate([np.linalg.norm(r[4][k:, :2] - r[4][:-k, :2], axis=1) for r in rows if len(r[4]) > k])
+            print(f"| {lag:g} | {np.median(d):.2f} | {np.percentile(d, 95):.2f} |")
     return 0
 
 

@@ -418,6 +418,13 @@ pub struct CollisionPreventionCfg {
     /// clouds only.
     #[serde(default = "d_true")]
     pub use_obstacle_memory: bool,
+    /// Tracking-error budget for the position estimate's drift: a point seen `age` s ago counts
+    /// `drift_budget_per_s`·age nearer (at most `drift_budget_max_m`), since each cloud was placed
+    /// with the estimate of its own time. 0 = none.
+    #[serde(default = "d_cp_drift_per_s")]
+    pub drift_budget_per_s: f32,
+    #[serde(default = "d_cp_drift_max")]
+    pub drift_budget_max_m: f32,
     /// Passing by: an obstacle outside the stop distance limits nothing while the straight paths
     /// ahead of the commanded and the measured velocity keep more than the stop distance +
     /// pass_by_margin_m from all its points (a gap's edges, a tree beside the path), and points count
@@ -448,6 +455,10 @@ pub enum PassByPath {
 }
 
 impl CollisionPreventionCfg {
+    pub fn drift_budget(&self) -> crate::inputs::DriftBudget {
+        crate::inputs::DriftBudget { per_s: self.drift_budget_per_s, max: self.drift_budget_max_m }
+    }
+
     /// The filter's settings for a vehicle of `radius` (m).
     pub fn params(&self, radius: f32) -> crate::collision_prevention::CpParams {
         crate::collision_prevention::CpParams {
@@ -574,7 +585,9 @@ fn d_cp_max_shift() -> f32 { 1.0 }
 fn d_cp_memory() -> f64 { 8.0 }
 fn d_cp_sensor_hfov() -> f32 { 0.0 }
 fn d_cp_sensor_range() -> f32 { 8.0 }
-fn d_cp_push_speed() -> f32 { 0.6 }
+fn d_cp_push_speed() -> f32 { 0.3 }
+fn d_cp_drift_per_s() -> f32 { 0.1 }
+fn d_cp_drift_max() -> f32 { 0.4 }
 fn d_cp_pass_by_margin() -> f32 { 0.25 }
 fn d_cp_velocity_gain() -> f32 { 1.8 }
 fn d_target_stale() -> f64 { 1.0 }
@@ -760,6 +773,12 @@ impl CompanionConfig {
             return Err(field_err("collision_prevention.sensor_hfov_deg", "must be in [0, 360] deg (0 = off)"));
         }
         pos("collision_prevention.sensor_range_m", cp.sensor_range_m as f64)?;
+        if !(0.0..=1.0).contains(&cp.drift_budget_per_s) {
+            return Err(field_err("collision_prevention.drift_budget_per_s", "must be in [0, 1] m/s (0 = no drift budget)"));
+        }
+        if !(0.0..=1.0).contains(&cp.drift_budget_max_m) {
+            return Err(field_err("collision_prevention.drift_budget_max_m", "must be in [0, 1] m"));
+        }
         if !(0.0..=2.0).contains(&cp.push_away_speed) {
             return Err(field_err("collision_prevention.push_away_speed", "must be in [0, 2] m/s (0 = no push)"));
         }

@@ -58,6 +58,34 @@ impl Staleness {
     }
 }
 
+/// How far a point seen `age` seconds ago may have moved against the vehicle's own position estimate:
+/// each cloud is placed with the estimate of when it was measured, and the estimate drifts (through
+/// real PX4 SIH, docs/results/cp_drift_budget). `per_s`·age, at most `max` (m); zero = none.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DriftBudget {
+    pub per_s: f32,
+    pub max: f32,
+}
+
+impl DriftBudget {
+    pub fn at(&self, age: f64) -> f32 {
+        (self.per_s * age.max(0.0) as f32).clamp(0.0, self.max.max(0.0))
+    }
+
+    /// `p` moved horizontally toward `center` by the budget of `age` (never past it): for distances
+    /// and directions from `center`, the same as a point grown by that budget.
+    pub fn toward(&self, p: &Vec3, center: &Vec3, age: f64) -> Vec3 {
+        let b = self.at(age);
+        let d = (p - center).xy();
+        let n = d.norm();
+        if b <= 0.0 || n <= 1e-6 {
+            return *p;
+        }
+        let s = b.min(n) / n;
+        Vec3::new(p.x - d.x * s, p.y - d.y * s, p.z)
+    }
+}
+
 pub struct InputStore {
     cfg: InputsCfg,
     /// Target observations kept this long (s): history L·Δt plus margin.
@@ -204,23 +232,29 @@ impl InputStore {
         }
     }
 
-    /// World points from clouds measured within `window_s` of `now` (at most what
-    /// [`Self::keep_points_s`] kept) within `radius` of `center`, without copying the rest: the
-    /// streamer's collision prevention asks at every setpoint.
-    pub fn points_near(&self, now: f64, window_s: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
+    /// Collision prevention's view from `center`: the points of the clouds measured within
+    /// `window_s` of `now` (at most what [`Self::keep_points_s`] kept) and, with `remembered`, the
+    /// obstacle memory's points last seen before that (`obstacle_memory_s`: a trunk seen 10 s ago,
+    /// beside a vehicle drifting back into it), each moved horizontally toward `center` by `drift`
+    /// of its age and kept within `radius` (3-D) of `center` after that move. Without copying the
+    /// rest: the streamer asks at every setpoint.
+    pub fn points_for_collision_prevention(&self, now: f64, window_s: f64, center: &Vec3, radius: f32, remembered: bool, drift: DriftBudget) -> Vec<Vec3> {
         let r2 = radius * radius;
-        self.points_within(now, window_s).filter(|p| (*p - center).norm_squared() <= r2).copied().collect()
-    }
-
-    /// [`Self::points_near`], then the remembered points ([`ObstacleMemory`], `obstacle_memory_s`)
-    /// last seen before `window_s` within `radius` of `center`: collision prevention's view when it
-    /// shares the planner's obstacle memory (a trunk seen 10 s ago, beside a vehicle drifting
-    /// backwards into it, is then still a plane).
-    pub fn points_near_remembered(&self, now: f64, window_s: f64, center: &Vec3, radius: f32) -> Vec<Vec3> {
-        let mut out = self.points_near(now, window_s, center, radius);
-        if let Some(m) = &self.memory {
-            let r2 = radius * radius;
-            out.extend(m.older_near(now, window_s, center, radius).filter(|p| (*p - center).norm_squared() <= r2).copied());
+        let pre2 = (radius + drift.max.max(0.0)).powi(2);
+        let mut out = vec![];
+        let mut take = |p: &Vec3, age: f64| {
+            if (p - center).norm_squared() <= pre2 {
+                let q = drift.toward(p, center, age);
+                if (q - center).norm_squared() <= r2 {
+                    out.push(q);
+                }
+            }
+        };
+        for c in self.clouds.iter().filter(|c| now - c.stamp <= window_s) {
+            c.points.iter().for_each(|p| take(p, now - c.stamp));
+        }
+        if let Some(m) = self.memory.as_ref().filter(|_| remembered) {
+            m.older_near_seen(now, window_s, center, radius + drift.max.max(0.0)).for_each(|(p, seen)| take(p, now - seen));
         }
         out
     }
@@ -389,15 +423,16 @@ mod tests {
         // The planner sees 3 s (the default point_buffer_s), collision prevention 8 s.
         let mut s = store().keep_points_s(8.0);
         let id = [1.0, 0.0, 0.0, 0.0];
+        let none = DriftBudget::default();
+        let near = |s: &InputStore, now, window| s.points_for_collision_prevention(now, window, &Vec3::zeros(), 3.0, false, none);
         s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0], [5.0, 0.0, 0.0]]), 100.0);
         s.ingest_cloud(&encode_cloud(106.0, [0.0; 3], id, &[[2.0, 0.0, 0.0]]), 106.0);
         assert_eq!(s.recent_points(106.0).len(), 1, "the planner's window is 3 s");
-        let near = s.points_near(106.0, 8.0, &Vec3::zeros(), 3.0);
-        assert_eq!(near.len(), 2, "6 s old points stay for collision prevention, within its range only");
+        assert_eq!(near(&s, 106.0, 8.0).len(), 2, "6 s old points stay for collision prevention, within its range only");
         s.ingest_cloud(&encode_cloud(108.5, [0.0; 3], id, &[]), 108.5);
-        assert_eq!(s.points_near(108.5, 8.0, &Vec3::zeros(), 3.0).len(), 1, "and go after 8 s");
+        assert_eq!(near(&s, 108.5, 8.0).len(), 1, "and go after 8 s");
         // Asking for less than is kept is honoured.
-        assert_eq!(s.points_near(108.5, 1.0, &Vec3::zeros(), 3.0).len(), 0);
+        assert_eq!(near(&s, 108.5, 1.0).len(), 0);
     }
 
     #[test]
@@ -405,12 +440,32 @@ mod tests {
         // Seen at 100 s, gone from the 8 s cloud window at 110 s, still remembered (30 s).
         let mut s = store().keep_points_s(8.0);
         let id = [1.0, 0.0, 0.0, 0.0];
+        let none = DriftBudget::default();
         s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.0], [2.9, 0.0, 2.0]]), 100.0);
         s.ingest_cloud(&encode_cloud(110.0, [0.0; 3], id, &[[0.0, 2.0, 0.0]]), 110.0);
-        assert_eq!(s.points_near(110.0, 8.0, &Vec3::zeros(), 3.0).len(), 1);
-        let near = s.points_near_remembered(110.0, 8.0, &Vec3::zeros(), 3.0);
+        assert_eq!(s.points_for_collision_prevention(110.0, 8.0, &Vec3::zeros(), 3.0, false, none).len(), 1);
+        let near = s.points_for_collision_prevention(110.0, 8.0, &Vec3::zeros(), 3.0, true, none);
         assert_eq!(near.len(), 2, "the remembered point within 3 m (in 3-D) joins the fresh one: {near:?}");
         assert!(near.iter().any(|p| (p.x - 1.0).abs() < 0.06 && p.y.abs() < 0.06));
-        assert_eq!(s.points_near_remembered(140.5, 8.0, &Vec3::zeros(), 3.0).len(), 0, "forgotten after obstacle_memory_s");
+        assert!(s.points_for_collision_prevention(140.5, 8.0, &Vec3::zeros(), 3.0, true, none).is_empty(), "forgotten after obstacle_memory_s");
+    }
+
+    #[test]
+    fn older_points_come_nearer_by_the_drift_budget() {
+        let mut s = store().keep_points_s(8.0);
+        let id = [1.0, 0.0, 0.0, 0.0];
+        let drift = DriftBudget { per_s: 0.05, max: 0.3 };
+        s.ingest_cloud(&encode_cloud(100.0, [0.0; 3], id, &[[1.0, 0.0, 0.5]]), 100.0);
+        s.ingest_cloud(&encode_cloud(104.0, [0.0; 3], id, &[[0.0, -2.0, 0.0], [0.05, 0.0, 0.0]]), 104.0);
+        s.ingest_cloud(&encode_cloud(110.0, [0.0; 3], id, &[[3.1, 0.0, 0.0]]), 110.0);
+        let near = s.points_for_collision_prevention(110.0, 8.0, &Vec3::zeros(), 3.0, true, drift);
+        let at = |x: f32, y: f32| near.iter().any(|p| (p.x - x).abs() < 0.02 && (p.y - y).abs() < 0.02);
+        assert!(at(0.7, 0.0), "10 s old (remembered): 0.3 m nearer (capped), height kept: {near:?}");
+        assert!(near.iter().any(|p| (p.z - 0.5).abs() < 0.06));
+        assert!(at(0.0, -1.7), "6 s old: 0.3 m nearer");
+        assert!(at(0.0, 0.0), "never moved past the vehicle");
+        assert!(!near.iter().any(|p| p.x > 3.0), "a fresh point beyond the radius stays out");
+        assert_eq!(drift.at(2.0), 0.1);
+        assert_eq!(DriftBudget::default().toward(&Vec3::new(1.0, 0.0, 0.0), &Vec3::zeros(), 50.0), Vec3::new(1.0, 0.0, 0.0));
     }
 }

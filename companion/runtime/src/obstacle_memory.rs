@@ -42,11 +42,16 @@ impl ObstacleMemory {
     /// `radius` of `center` (horizontally: a trunk beside the vehicle is near whatever its height).
     /// The points seen within `fresh_s` are what the caller has as raw clouds.
     pub fn older_near(&self, now: f64, fresh_s: f64, center: &Vec3, radius: f32) -> impl Iterator<Item = &Vec3> {
+        self.older_near_seen(now, fresh_s, center, radius).map(|(p, _)| p)
+    }
+
+    /// [`Self::older_near`] with the time each point was last seen.
+    pub fn older_near_seen(&self, now: f64, fresh_s: f64, center: &Vec3, radius: f32) -> impl Iterator<Item = (&Vec3, f64)> {
         let (c, r2, max_age) = (*center, radius * radius, self.max_age_s);
         self.cells.values().filter(move |(p, seen)| {
             let age = now - seen;
             age > fresh_s && age <= max_age && (p - c).xy().norm_squared() <= r2
-        }).map(|(p, _)| p)
+        }).map(|(p, seen)| (p, *seen))
     }
 
     pub fn len(&self) -> usize {

@@ -217,7 +217,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                             let inp = lock(&shared.inputs);
                             {
                                 let reach = cp::reach(&cp_params, &p, &v, (&sp.position, &sp.velocity));
-                                let near = if cpc.use_obstacle_memory { inp.points_near_remembered(now, cpc.memory_s, &p, reach) } else { inp.points_near(now, cpc.memory_s, &p, reach) };
+                                let near = inp.points_for_collision_prevention(now, cpc.memory_s, &p, reach, cpc.use_obstacle_memory, cpc.drift_budget());
                                 (near, cp_params.limits_unseen().then(|| inp.scan_poses(now, cpc.memory_s)))
                             }
                         };
