@@ -361,6 +361,10 @@ pub struct SetpointCfg {
     /// (see `Setpoint::with_drag_feedforward`); 0 = off.
     #[serde(default = "d_drag_ff")]
     pub drag_feedforward_per_s: f32,
+    /// How fast the plan's acceleration feed-forward may change (m/s³; `Setpoint`'s
+    /// `JerkLimiter`, PX4's MPC_JERK_MAX is 8); 0 = unlimited.
+    #[serde(default = "d_max_jerk")]
+    pub max_jerk: f32,
     /// Stream the plan this far ahead of now (s, 0–0.5): a vehicle that lags its setpoints by about
     /// this much (PX4's response and pipeline, `sitl_harness calibrate` → lag) then flies the plan on
     /// time instead of behind it. 0 = the plan at now.
@@ -564,6 +568,7 @@ fn d_replan_from_plan() -> f32 { FlightShaping::default().replan_from_plan_withi
 fn d_smooth_iterations() -> usize { FlightShaping::default().smooth_iterations }
 fn d_yaw_mode() -> YawMode { YawMode::Travel }
 fn d_lead() -> f64 { 0.1 }
+fn d_max_jerk() -> f32 { 0.0 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { FlightShaping::default().smooth_max_shift_m }
@@ -754,6 +759,9 @@ impl CompanionConfig {
         }
         if !(0.0..=0.5).contains(&self.setpoint.lead_s) {
             return Err(field_err("setpoint.lead_s", "must be in [0, 0.5] s"));
+        }
+        if !(0.0..=1000.0).contains(&self.setpoint.max_jerk) {
+            return Err(field_err("setpoint.max_jerk", "must be in [0, 1000] m/s³ (0 = unlimited)"));
         }
         if !(0.0..=5.0).contains(&self.setpoint.drag_feedforward_per_s) {
             return Err(field_err("setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"));

@@ -47,6 +47,37 @@ impl Setpoint {
     }
 }
 
+/// Bounds how fast the plan's acceleration feed-forward may change (m/s³), as PX4's own trajectory
+/// generators bound jerk (MPC_JERK_MAX). A plan's acceleration is its second difference every 0.2 s:
+/// piecewise constant, and on a slow, repaired plan it flips by several m/s² from step to step
+/// (through real PX4, half of its RMS was faster than 0.3 s), which PX4 flies as tilt commands.
+/// Sustained accelerations pass after `|Δa| / max_jerk`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JerkLimiter {
+    last: Option<Vec3>,
+}
+
+impl JerkLimiter {
+    /// The acceleration to send after `dt` s (0 or non-finite `max_jerk` = unlimited).
+    pub fn apply(&mut self, a: Vec3, dt: f32, max_jerk: f32) -> Vec3 {
+        let out = match self.last {
+            Some(last) if max_jerk > 0.0 && max_jerk.is_finite() && a.iter().all(|x| x.is_finite()) => {
+                let d = a - last;
+                let step = max_jerk * dt.max(0.0);
+                if d.norm() > step { last + d * (step / d.norm()) } else { a }
+            }
+            _ => a,
+        };
+        self.last = Some(out);
+        out
+    }
+
+    /// Start again from zero (a hold or take-off setpoint sends none).
+    pub fn reset(&mut self) {
+        self.last = Some(Vec3::zeros());
+    }
+}
+
 /// Limits applied to every plan-derived setpoint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clamp {
@@ -200,5 +231,28 @@ mod tests {
     fn yaw_toward_target() {
         assert!((yaw_toward(&Vec3::zeros(), &Vec3::new(0.0, 5.0, 0.0), 0.0) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
         assert_eq!(yaw_toward(&Vec3::zeros(), &Vec3::new(0.0, 0.0, 5.0), 0.7), 0.7);
+    }
+
+    #[test]
+    fn jerk_limiter_slews_and_passes_what_lasts() {
+        let mut j = JerkLimiter::default();
+        j.reset();
+        let a = Vec3::new(4.0, 0.0, 0.0);
+        let first = j.apply(a, 0.05, 8.0);
+        assert!((first.x - 0.4).abs() < 1e-5, "{first:?}");
+        let mut last = first;
+        for _ in 0..20 {
+            last = j.apply(a, 0.05, 8.0);
+        }
+        assert!((last - a).norm() < 1e-5, "a sustained acceleration passes: {last:?}");
+        // An alternating ±4 m/s² every 0.2 s comes out within ±1.6 m/s².
+        let mut peak = 0.0f32;
+        for k in 0..80 {
+            let s = if (k / 4) % 2 == 0 { 4.0 } else { -4.0 };
+            peak = peak.max(j.apply(Vec3::new(0.0, s, 0.0), 0.05, 8.0).y.abs());
+        }
+        assert!(peak <= 4.0 + 1e-4);
+        let mut k = JerkLimiter::default();
+        assert_eq!(k.apply(a, 0.05, 0.0), a, "0 = unlimited");
     }
 }

@@ -9,7 +9,7 @@ use crate::inputs::Staleness;
 use crate::mavlink_link::{self, Link};
 use crate::mcap_log::Topic;
 use crate::offboard::{Desired, Offboard, Phase};
-use crate::setpoint::{clamp, yaw_toward, Clamp, Setpoint, Source};
+use crate::setpoint::{clamp, yaw_toward, Clamp, JerkLimiter, Setpoint, Source};
 use crate::shared::{lock, Shared};
 use crate::timed_plan::TimedPlan;
 use fafp_types::protocol::ReplanSetup;
@@ -175,6 +175,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
         YawMode::Target => Selector::new(0.0),
     }
     .leading(cfg.setpoint.lead_s);
+    let mut jerk = JerkLimiter::default();
     let mut next_hb = 0.0f64;
     let mut deadline = Instant::now();
     loop {
@@ -205,6 +206,14 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
         };
         let plan = lock(&shared.plan).clone();
         let (sp, hold_reason) = selector.select(now, desired, plan.as_deref(), stale, position.unwrap_or_else(Vec3::zeros), target.as_ref());
+        // The plan's acceleration jerk-limited before collision prevention, whose braking is not.
+        let sp = match sp {
+            Some(s) if s.source == Source::Plan => Some(Setpoint { acceleration: jerk.apply(s.acceleration, period.as_secs_f32(), cfg.setpoint.max_jerk), ..s }),
+            other => {
+                jerk.reset();
+                other
+            }
+        };
         let mut clamped = false;
         let mut cpr = CpReport::default();
         let sp = sp.map(|sp| {
