@@ -418,13 +418,13 @@ pub struct CollisionPreventionCfg {
     #[serde(default = "d_cp_push_speed")]
     pub push_away_speed: f32,
     /// Collision prevention also reads the planner's obstacle memory (`inputs.obstacle_memory_s`):
-    /// points seen before `memory_s` that lie within its range still count. false = the `memory_s`
-    /// clouds only.
-    #[serde(default = "d_true")]
+    /// points seen before `memory_s` that lie within its range still count. Off by default: through
+    /// real PX4 it held the vehicle near trees more often and touched more (docs/results/cp_memory_push).
+    #[serde(default)]
     pub use_obstacle_memory: bool,
     /// Tracking-error budget for the position estimate's drift: a point seen `age` s ago counts
     /// `drift_budget_per_s`·age nearer (at most `drift_budget_max_m`), since each cloud was placed
-    /// with the estimate of its own time. 0 = none.
+    /// with the estimate of its own time. 0 = none, the default (docs/results/cp_drift_budget).
     #[serde(default = "d_cp_drift_per_s")]
     pub drift_budget_per_s: f32,
     #[serde(default = "d_cp_drift_max")]
@@ -591,8 +591,8 @@ fn d_cp_memory() -> f64 { 8.0 }
 fn d_cp_sensor_hfov() -> f32 { 0.0 }
 fn d_cp_sensor_range() -> f32 { 8.0 }
 fn d_cp_push_speed() -> f32 { 0.3 }
-fn d_cp_drift_per_s() -> f32 { 0.1 }
-fn d_cp_drift_max() -> f32 { 0.4 }
+fn d_cp_drift_per_s() -> f32 { 0.0 }
+fn d_cp_drift_max() -> f32 { 0.0 }
 fn d_cp_pass_by_margin() -> f32 { 0.25 }
 fn d_cp_velocity_gain() -> f32 { 1.8 }
 fn d_target_stale() -> f64 { 1.0 }
