@@ -361,8 +361,8 @@ pub struct SetpointCfg {
     /// (see `Setpoint::with_drag_feedforward`); 0 = off.
     #[serde(default = "d_drag_ff")]
     pub drag_feedforward_per_s: f32,
-    /// How fast the plan's acceleration feed-forward may change (m/s³; `Setpoint`'s
-    /// `JerkLimiter`, PX4's MPC_JERK_MAX is 8); 0 = unlimited.
+    /// How fast the plan's acceleration feed-forward may change (m/s³;
+    /// `setpoint::JerkLimiter`, PX4's MPC_JERK_MAX is 8); 0 = unlimited.
     #[serde(default = "d_max_jerk")]
     pub max_jerk: f32,
     /// Stream the plan this far ahead of now (s, 0–0.5): a vehicle that lags its setpoints by about

@@ -240,7 +240,9 @@ impl InputStore {
     /// rest: the streamer asks at every setpoint.
     pub fn points_for_collision_prevention(&self, now: f64, window_s: f64, center: &Vec3, radius: f32, remembered: bool, drift: DriftBudget) -> Vec<Vec3> {
         let r2 = radius * radius;
-        let pre2 = (radius + drift.max.max(0.0)).powi(2);
+        // Before its move a point may lie up to the largest budget farther out.
+        let before = radius + drift.max.max(0.0);
+        let pre2 = before * before;
         let mut out = vec![];
         let mut take = |p: &Vec3, age: f64| {
             if (p - center).norm_squared() <= pre2 {
@@ -254,7 +256,7 @@ impl InputStore {
             c.points.iter().for_each(|p| take(p, now - c.stamp));
         }
         if let Some(m) = self.memory.as_ref().filter(|_| remembered) {
-            m.older_near_seen(now, window_s, center, radius + drift.max.max(0.0)).for_each(|(p, seen)| take(p, now - seen));
+            m.older_near_seen(now, window_s, center, before).for_each(|(p, seen)| take(p, now - seen));
         }
         out
     }

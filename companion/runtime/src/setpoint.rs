@@ -54,27 +54,23 @@ impl Setpoint {
 /// Sustained accelerations pass after `|Δa| / max_jerk`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JerkLimiter {
-    last: Option<Vec3>,
+    /// The acceleration last sent (zero before any: the stream starts on holds).
+    last: Vec3,
 }
 
 impl JerkLimiter {
     /// The acceleration to send after `dt` s (0 or non-finite `max_jerk` = unlimited).
     pub fn apply(&mut self, a: Vec3, dt: f32, max_jerk: f32) -> Vec3 {
-        let out = match self.last {
-            Some(last) if max_jerk > 0.0 && max_jerk.is_finite() && a.iter().all(|x| x.is_finite()) => {
-                let d = a - last;
-                let step = max_jerk * dt.max(0.0);
-                if d.norm() > step { last + d * (step / d.norm()) } else { a }
-            }
-            _ => a,
-        };
-        self.last = Some(out);
-        out
+        let d = a - self.last;
+        let step = max_jerk * dt.max(0.0);
+        let limited = max_jerk > 0.0 && max_jerk.is_finite() && d.iter().all(|x| x.is_finite()) && d.norm() > step;
+        self.last = if limited { self.last + d * (step / d.norm()) } else { a };
+        self.last
     }
 
     /// Start again from zero (a hold or take-off setpoint sends none).
     pub fn reset(&mut self) {
-        self.last = Some(Vec3::zeros());
+        self.last = Vec3::zeros();
     }
 }
 
