@@ -4,7 +4,7 @@
 //! checkpoints (weights + optimizer moments + state), and a wall-clock budget.
 use crate::batch::{cond_batch, target_batch};
 use crate::checkpoint::{read_sidecar, Model};
-use crate::config::{AdapterFuture, Config, NormStats, Variant};
+use crate::config::{AdapterFuture, Config, NormStats, Prior, Variant};
 use crate::data::{load_split, Sample};
 use crate::error::{io_err, FlowNetError, Result};
 use crate::model::is_adapter_param;
@@ -98,6 +98,11 @@ pub struct TrainConfig {
     /// stored in the adapter's config, so inference builds the same features.
     #[serde(default)]
     pub adapter_future: Option<AdapterFuture>,
+    /// Planner stage: the normalisation centre, in place of the preset's (`follow`, the
+    /// obstacle-blind follow prior, or `none`: whole trajectories, the anchor ablation). The
+    /// adapter stage takes its base's.
+    #[serde(default)]
+    pub prior: Option<Prior>,
 }
 
 fn d_predictor() -> String {
@@ -368,13 +373,22 @@ pub fn build_model(
 pub fn stage_config(tc: &TrainConfig, stage: Stage) -> Result<Config> {
     match (stage, &tc.base_weights) {
         (Stage::Adapter, Some(b)) => {
+            if tc.prior.is_some() {
+                return Err(FlowNetError::Config("`prior` applies to the planner stage; the adapter stage takes its base's".into()));
+            }
             let mut cfg = read_sidecar(b)?.config;
             if let Some(f) = tc.adapter_future {
                 cfg.adapter_future = f;
             }
             Ok(cfg)
         }
-        _ => Config::preset(tc.preset.as_deref().unwrap_or("compact")),
+        _ => {
+            let mut cfg = Config::preset(tc.preset.as_deref().unwrap_or("compact"))?;
+            if let Some(p) = tc.prior {
+                cfg.prior = p;
+            }
+            Ok(cfg)
+        }
     }
 }
 

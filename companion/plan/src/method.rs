@@ -8,6 +8,7 @@
 //! network = "adapter"       # flow only: base | adapter | vpred
 //! steps = 12                # flow only: sampling steps
 //! noise_scale = 0.25        # flow only: initial-noise temperature
+//! candidates = 1            # flow only: complete samples per replan, the best-scoring kept (flow::selection)
 //! geometry = "cylinders"    # flow only: points | cylinders | capsules (what the safety layer measures against)
 //! [safety]                  # flow only; absent = none
 //! kind = "embedded"         # none | embedded | post-hoc | safeflow | safeflowmatcher
@@ -65,6 +66,9 @@ pub struct Method {
     pub steps: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_scale: Option<f32>,
+    /// Candidate budget ([`SamplerConfig::candidates`]); absent = 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub geometry: Option<Geometry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -73,6 +77,9 @@ pub struct Method {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shaping: Option<FlightShaping>,
 }
+
+/// Most candidates a method may sample per replan (each costs a full sampling loop).
+pub const MAX_CANDIDATES: usize = 16;
 
 /// The flow methods that differ from `flow-adapter` only in their safety layer (the paper's
 /// controlled comparison).
@@ -97,7 +104,7 @@ const GEOMETRY_VARIANTS: [(&str, Geometry); 2] = [("points", Geometry::Points), 
 /// A safe flow method: the adapter network, 12 steps, the fixed temperature, `safety` measured
 /// against `geometry`.
 fn safe_flow(safety: Safety, geometry: Geometry) -> Method {
-    Method::flow(Network::Adapter, SamplerConfig { steps: 12, safety, geometry, noise_scale: NOISE_SCALE })
+    Method::flow(Network::Adapter, SamplerConfig { steps: 12, safety, geometry, noise_scale: NOISE_SCALE, candidates: 1 })
 }
 
 /// `base`'s safety layer with RSEPSS settings `rsepss` (the CBF baselines have their own).
@@ -133,12 +140,21 @@ fn presets() -> Vec<(String, Method)> {
 impl Method {
     /// A hand-designed planner of [`crate::planners`].
     pub fn plain(planner: &str) -> Method {
-        Method { planner: planner.to_string(), network: None, steps: None, noise_scale: None, geometry: None, safety: None, shaping: None }
+        Method { planner: planner.to_string(), network: None, steps: None, noise_scale: None, candidates: None, geometry: None, safety: None, shaping: None }
     }
 
     /// A flow network sampled with `sampler`.
     pub fn flow(network: Network, sampler: SamplerConfig) -> Method {
-        Method { planner: FLOW.to_string(), network: Some(network), steps: Some(sampler.steps), noise_scale: Some(sampler.noise_scale), geometry: Some(sampler.geometry), safety: Some(sampler.safety), shaping: None }
+        Method {
+            planner: FLOW.to_string(),
+            network: Some(network),
+            steps: Some(sampler.steps),
+            noise_scale: Some(sampler.noise_scale),
+            candidates: (sampler.candidates != 1).then_some(sampler.candidates),
+            geometry: Some(sampler.geometry),
+            safety: Some(sampler.safety),
+            shaping: None,
+        }
     }
 
     /// Every preset name, in the order `companion method` lists them.
@@ -183,7 +199,7 @@ impl Method {
             if !crate::planners::NAMES.contains(&self.planner.as_str()) {
                 return Err(format!("`planner` must be `{FLOW}` or one of {}, got `{}`", crate::planners::NAMES.join(", "), self.planner));
             }
-            for (set, field) in [(self.network.is_some(), "network"), (self.steps.is_some(), "steps"), (self.noise_scale.is_some(), "noise_scale"), (self.geometry.is_some(), "geometry"), (self.safety.is_some(), "safety")] {
+            for (set, field) in [(self.network.is_some(), "network"), (self.steps.is_some(), "steps"), (self.noise_scale.is_some(), "noise_scale"), (self.candidates.is_some(), "candidates"), (self.geometry.is_some(), "geometry"), (self.safety.is_some(), "safety")] {
                 if set {
                     return Err(format!("`{field}` applies to flow methods only (planner = \"flow\")"));
                 }
@@ -195,6 +211,11 @@ impl Method {
         }
         if self.steps == Some(0) {
             return Err("`steps` must be >= 1".into());
+        }
+        if let Some(c) = self.candidates {
+            if !(1..=MAX_CANDIDATES).contains(&c) {
+                return Err(format!("`candidates` must be in 1..={MAX_CANDIDATES}, got {c}"));
+            }
         }
         if let Some(s) = self.noise_scale {
             if !(s.is_finite() && s >= 0.0) {
@@ -213,7 +234,13 @@ impl Method {
     pub fn sampler(&self) -> Option<SamplerConfig> {
         (self.planner == FLOW).then(|| {
             let d = SamplerConfig::default();
-            SamplerConfig { steps: self.steps.unwrap_or(d.steps), safety: self.safety.unwrap_or(d.safety), geometry: self.geometry.unwrap_or(d.geometry), noise_scale: self.noise_scale.unwrap_or(d.noise_scale) }
+            SamplerConfig {
+                steps: self.steps.unwrap_or(d.steps),
+                safety: self.safety.unwrap_or(d.safety),
+                geometry: self.geometry.unwrap_or(d.geometry),
+                noise_scale: self.noise_scale.unwrap_or(d.noise_scale),
+                candidates: self.candidates.unwrap_or(d.candidates),
+            }
         })
     }
 
@@ -304,6 +331,8 @@ mod tests {
             ("planner = \"flow\"\n", "network"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\nsteps = 0\n", "steps"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\nnoise_scale = -1.0\n", "noise_scale"),
+            ("planner = \"flow\"\nnetwork = \"adapter\"\ncandidates = 0\n", "candidates"),
+            ("planner = \"future-mpc\"\ncandidates = 4\n", "candidates"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nd_safe = -0.1\n", "d_safe"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"embedded\"\nd_saef = 0.5\n", "d_saef"),
             ("planner = \"flow\"\nnetwork = \"adapter\"\n[safety]\nkind = \"magic\"\n", "magic"),

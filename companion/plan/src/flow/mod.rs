@@ -8,6 +8,7 @@
 pub mod prefix_guard;
 pub mod rsepss;
 pub mod sampler;
+pub mod selection;
 
 use fafp_types::error::Result;
 use fafp_types::planner::PlannerInput;

@@ -26,6 +26,7 @@ use crate::safety::clearance::{build, Clearance, Geometry};
 use crate::safety::seen_space::SeenSpace;
 use super::prefix_guard::guard_prefix;
 use super::rsepss::{rsepss_with, RsepssConfig};
+use super::selection::{Scorer, HIT_MARGIN};
 use super::Denoiser;
 use fafp_types::error::Result;
 use fafp_types::rng::Rng;
@@ -95,6 +96,10 @@ pub struct SamplerConfig {
     /// Temperature of the initial noise: x0 = mean + scale · std ⊙ ε in the normalised space.
     /// Default [`NOISE_SCALE`]; 1 is the textbook x0 ~ N(0, I) (`companion bench --noise-scale`).
     pub noise_scale: f32,
+    /// Candidate budget: complete samples per replan, each from its own initial noise with the
+    /// safety layer in the loop; the one [`super::selection`] scores lowest is returned. 1 (the
+    /// default) is one sample from the fixed noise seed; candidate 0 is always that sample.
+    pub candidates: usize,
 }
 
 /// The sampler's initial-noise temperature for every flow method (learned planners, `ours`, the
@@ -109,13 +114,21 @@ pub const UNIT_NOISE_SCALE: f32 = 1.0;
 
 impl Default for SamplerConfig {
     fn default() -> Self {
-        SamplerConfig { steps: 12, safety: Safety::None, geometry: Geometry::default(), noise_scale: NOISE_SCALE }
+        SamplerConfig { steps: 12, safety: Safety::None, geometry: Geometry::default(), noise_scale: NOISE_SCALE, candidates: 1 }
     }
 }
 
 /// Deterministic initial noise x0 for one replan (noise seed × replan index), at temperature `scale`.
 pub fn initial_noise(den: &dyn Denoiser, input: &PlannerInput, scale: f32) -> Vec<Vec3> {
-    let mut rng = Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64]);
+    candidate_noise(den, input, scale, 0)
+}
+
+/// Initial noise of candidate `c` of a replan; candidate 0 is [`initial_noise`].
+fn candidate_noise(den: &dyn Denoiser, input: &PlannerInput, scale: f32, c: usize) -> Vec<Vec3> {
+    let mut rng = match c {
+        0 => Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64]),
+        _ => Rng::derive(input.noise_seed, &[0x464c_4f57, input.replan_index as u64, c as u64]),
+    };
     let std: Vec<Vec3> = den.noise_std(input.horizon).iter().map(|s| s * scale).collect();
     den.noise_mean(input.horizon)
         .iter()
@@ -198,10 +211,9 @@ impl SamplerConfig {
     }
 }
 
-/// Sample one trajectory (H ego waypoints). The denoiser must already be conditioned on `input`.
+/// Sample one trajectory (H ego waypoints), the best of `cfg.candidates`. The denoiser must already
+/// be conditioned on `input`.
 pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig) -> Result<Vec<Vec3>> {
-    let steps = cfg.steps.max(1);
-    let mut x = initial_noise(den, input, cfg.noise_scale);
     let obs = input.obstacles;
     if !obs.iter().all(|o| o.iter().all(|v| v.is_finite())) {
         return Err(fafp_types::error::CoreError::InvalidInput("sampler: non-finite obstacle point".into()));
@@ -218,6 +230,32 @@ pub fn sample(den: &mut dyn Denoiser, input: &PlannerInput, cfg: &SamplerConfig)
         Some(s) => s,
         None => model.as_ref(),
     };
+    let x0 = candidate_noise(den, input, cfg.noise_scale, 0);
+    let first = sample_from(den, x0, obs, anchor, cfg)?;
+    if cfg.candidates <= 1 {
+        return Ok(first);
+    }
+    let (k, d_safe) = match cfg.safety {
+        Safety::Embedded(r) | Safety::PostHoc(r) => (r.k_corr, r.d_safe),
+        Safety::SafeFlow(c) | Safety::SafeFlowMatcher(c) => (input.k_exec, c.d_safe),
+        Safety::None => (input.k_exec, RsepssConfig::default().d_safe),
+    };
+    let scorer = Scorer::new(input, obs, model.as_ref(), k, d_safe, fafp_types::protocol::DEFAULT_RADIUS_M + HIT_MARGIN);
+    let mut best = (scorer.cost(&first), first);
+    for c in 1..cfg.candidates {
+        let x0 = candidate_noise(den, input, cfg.noise_scale, c);
+        let x = sample_from(den, x0, obs, anchor, cfg)?;
+        let j = scorer.cost(&x);
+        if j < best.0 {
+            best = (j, x);
+        }
+    }
+    Ok(best.1)
+}
+
+/// One sample from initial noise `x`, with the safety layer measuring against `obs`.
+fn sample_from(den: &mut dyn Denoiser, mut x: Vec<Vec3>, obs: &dyn Clearance, anchor: Vec3, cfg: &SamplerConfig) -> Result<Vec<Vec3>> {
+    let steps = cfg.steps.max(1);
     if let Safety::SafeFlowMatcher(c) = cfg.safety {
         // Prediction from noise, then vanishing-time-scaled corrections under the robust barrier.
         x = den.predict_clean(&x, 0.0)?;
