@@ -583,3 +583,27 @@ fn training_record(
         "history": state.history,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(extra: &str) -> TrainConfig {
+        let text = format!(r#"{{"data": "d", "out": "o.safetensors", "checkpoint_dir": "c", "batch_size": 4, "epochs": 1, "steps_per_epoch": 1, "lr": 0.001, "weight_decay": 0.0, "grad_clip": 1.0, "max_wall_minutes": 0{extra}}}"#);
+        serde_json::from_str(&text).unwrap()
+    }
+
+    #[test]
+    fn the_planner_stage_takes_a_prior_override_and_the_adapter_stage_refuses_one() {
+        assert_eq!(stage_config(&config(""), Stage::Planner).unwrap().prior, Prior::Follow);
+        assert_eq!(stage_config(&config(r#", "prior": "none""#), Stage::Planner).unwrap().prior, Prior::None);
+        let e = stage_config(&config(r#", "prior": "none", "base_weights": "b.safetensors""#), Stage::Adapter).unwrap_err();
+        assert!(e.to_string().contains("prior"), "{e}");
+    }
+
+    #[test]
+    #[should_panic(expected = "unknown variant `nearest`")]
+    fn an_unknown_prior_is_refused() {
+        config(r#", "prior": "nearest""#);
+    }
+}
