@@ -575,6 +575,8 @@ fn training_record(
         "base_weights": tc.base_weights,
         "batch_size": tc.batch_size,
         "lr": tc.lr, "weight_decay": tc.weight_decay, "grad_clip": tc.grad_clip,
+        "seed": tc.seed,
+        "max_steps": tc.max_steps,
         "predictor": tc.predictor,
         "params_trained": params_trained,
         "best_epoch": state.best_epoch,

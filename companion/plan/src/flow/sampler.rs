@@ -406,6 +406,40 @@ mod tests {
         f(&input)
     }
 
+    /// Dummy network that returns the state it is given: a sample is its initial noise.
+    struct Echo;
+    impl Denoiser for Echo {
+        fn name(&self) -> &str {
+            "echo"
+        }
+        fn condition(&mut self, _: &PlannerInput) -> Result<()> {
+            Ok(())
+        }
+        fn predict_clean(&mut self, x: &[Vec3], _lambda: f32) -> Result<Vec<Vec3>> {
+            Ok(x.to_vec())
+        }
+        fn noise_std(&self, horizon: usize) -> Vec<Vec3> {
+            vec![Vec3::new(2.0, 2.0, 0.1); horizon]
+        }
+    }
+
+    #[test]
+    fn a_candidate_budget_keeps_the_best_scoring_sample_and_one_is_the_fixed_seed() {
+        with_input(&[], |inp| {
+            let cfg = SamplerConfig { noise_scale: 1.0, ..SamplerConfig::default() };
+            let single = sample(&mut Echo, inp, &cfg).unwrap();
+            assert_eq!(single, initial_noise(&Echo, inp, 1.0), "one candidate is the fixed-seed sample");
+            let model = build(&[], 0.0, cfg.geometry);
+            let scorer = Scorer::new(inp, model.as_ref(), model.as_ref(), 8, 0.6, 0.3);
+            let all: Vec<Vec<Vec3>> = (0..4).map(|c| candidate_noise(&Echo, inp, 1.0, c)).collect();
+            let costs: Vec<f32> = all.iter().map(|t| scorer.cost(t)).collect();
+            let best = (0..4).min_by(|a, b| costs[*a].total_cmp(&costs[*b])).unwrap();
+            assert_ne!(best, 0, "this seed's first draw is not the best one, so the test can fail: {costs:?}");
+            let chosen = sample(&mut Echo, inp, &SamplerConfig { candidates: 4, ..cfg }).unwrap();
+            assert_eq!(chosen, all[best]);
+        });
+    }
+
     fn min_prefix_clearance(t: &[Vec3], obs: &[Vec3], k: usize) -> f32 {
         t.iter().take(k).map(|q| obs.iter().map(|o| (q - o).norm()).fold(f32::INFINITY, f32::min)).fold(f32::INFINITY, f32::min)
     }
@@ -422,7 +456,7 @@ mod tests {
     fn embedded_rsepss_clears_the_prefix_that_plain_sampling_hits() {
         let obs = [Vec3::new(1.5, 0.2, 0.0)];
         let plain = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig::default()).unwrap());
-        let ours = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
+        let ours = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety: Safety::Embedded(RsepssConfig::default()), geometry: Geometry::Points, noise_scale: 1.0, candidates: 1 }).unwrap());
         assert!(min_prefix_clearance(&plain, &obs, 8) < 0.3);
         assert!(min_prefix_clearance(&ours, &obs, 8) >= 0.55, "{}", min_prefix_clearance(&ours, &obs, 8));
     }
@@ -505,7 +539,7 @@ mod tests {
     fn baselines_run_and_stay_finite() {
         let obs = [Vec3::new(1.5, 0.2, 0.0), Vec3::new(3.0, -0.3, 0.0)];
         for safety in [Safety::SafeFlow(CbfConfig::default()), Safety::SafeFlowMatcher(CbfConfig::default()), Safety::PostHoc(RsepssConfig::default())] {
-            let t = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points, noise_scale: 1.0 }).unwrap());
+            let t = with_input(&obs, |inp| sample(&mut line(), inp, &SamplerConfig { steps: 12, safety, geometry: Geometry::Points, noise_scale: 1.0, candidates: 1 }).unwrap());
             assert_eq!(t.len(), 64);
             assert!(t.iter().all(|p| p.iter().all(|x| x.is_finite())));
         }
