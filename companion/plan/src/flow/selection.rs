@@ -40,12 +40,16 @@ pub fn risk_weight(i: usize) -> f32 {
     1.0 + 4.0 * (-(i as f32) / 8.0).exp()
 }
 
-/// Clearance cost of a waypoint at signed distance `d`.
-pub fn risk_term(i: usize, d: f32, d_safe: f32, r_hit: f32) -> f32 {
-    if d >= d_safe {
-        return 0.0;
+/// Adds the clearance cost of waypoint `i` at signed distance `d` to `j` (Future-MPC adds one per
+/// fitted cylinder; the two additions keep its float order).
+pub fn add_risk(j: &mut f32, i: usize, d: f32, d_safe: f32, r_hit: f32) {
+    if d < d_safe {
+        let w = risk_weight(i);
+        *j += w * RISK_WEIGHT * (d_safe - d).powi(2);
+        if d < r_hit {
+            *j += w * HIT_COST;
+        }
     }
-    risk_weight(i) * (RISK_WEIGHT * (d_safe - d).powi(2) + if d < r_hit { HIT_COST } else { 0.0 })
 }
 
 /// What a candidate is scored against, built once per replan.
@@ -77,7 +81,7 @@ impl<'a> Scorer<'a> {
             }
             let model = if i < self.k_prefix { self.prefix } else { self.beyond };
             if let Some((d, _)) = model.nearest(p) {
-                j += risk_term(i, d, self.d_safe, self.r_hit);
+                add_risk(&mut j, i, d, self.d_safe, self.r_hit);
             }
         }
         j
@@ -91,9 +95,14 @@ mod tests {
 
     #[test]
     fn risk_is_zero_outside_d_safe_and_dominates_a_hit() {
-        assert_eq!(risk_term(0, 0.7, 0.6, 0.3), 0.0);
-        assert!(risk_term(0, 0.2, 0.6, 0.3) > HIT_COST);
-        assert!(risk_term(0, 0.5, 0.6, 0.3) < risk_term(30, 0.2, 0.6, 0.3));
+        let risk = |i, d| {
+            let mut j = 0.0;
+            add_risk(&mut j, i, d, 0.6, 0.3);
+            j
+        };
+        assert_eq!(risk(0, 0.7), 0.0);
+        assert!(risk(0, 0.2) > HIT_COST);
+        assert!(risk(0, 0.5) < risk(30, 0.2));
     }
 
     #[test]

@@ -12,8 +12,10 @@
 //!   + Σ_i ω_i Σ_c ( w_clr [d_safe − d_c(p_i)]_+² + w_hit·1{d_c(p_i) < r_uav + 0.05} )
 //!   + w_a Σ‖a_i‖² + w_j Σ‖(a_i − a_{i−1})/Δt‖²,   ω_i = 1 + 4 e^{−i/8} (executed steps matter most)
 //!
-//! minimised by the cross-entropy method (deterministic seed per replan), warm-started from the
+//! The tracking and clearance terms are `flow::selection`'s, which scores a flow planner's candidates
+//! by the same objective. Minimised by the cross-entropy method (deterministic seed per replan), warm-started from the
 //! previous solution shifted by one knot.
+use crate::flow::selection::{add_risk, tracking_term, HIT_MARGIN};
 use crate::safety::cylinder_fit::{fit_cylinders, Cylinder};
 use fafp_types::error::Result;
 use fafp_types::rng::Rng;
@@ -95,19 +97,10 @@ impl Problem<'_> {
         let mut a_prev = self.a0;
         for (i, p) in traj.iter().enumerate() {
             let y = self.reference[i.min(self.reference.len() - 1)];
-            let dxy = (p.xy() - y.xy()).norm();
             // Near-term tracking matters most: the predicted future grows less certain with time.
-            let w_track = (-(i as f32) / 24.0).exp();
-            j += w_track * (dxy - 0.3).max(0.0).powi(2) + 2.0 * (p.z - self.z_star).powi(2);
-            let w = 1.0 + 4.0 * (-(i as f32) / 8.0).exp();
+            j += tracking_term(i, p, &y) + 2.0 * (p.z - self.z_star).powi(2);
             for c in self.cylinders {
-                let d = c.distance(p);
-                if d < self.d_safe {
-                    j += w * 60.0 * (self.d_safe - d).powi(2);
-                    if d < self.r_hit {
-                        j += w * 400.0;
-                    }
-                }
+                add_risk(&mut j, i, c.distance(p), self.d_safe, self.r_hit);
             }
             let a = self.accel_at(knots, i);
             j += 0.02 * a.norm_squared() + 0.01 * ((a - a_prev) / self.dt).norm_squared() * self.dt;
@@ -156,7 +149,7 @@ impl Planner for FutureMpc {
             z_lo: input.limits.z_min,
             z_hi: input.limits.z_max,
             d_safe: self.d_safe,
-            r_hit: self.uav_radius + 0.05,
+            r_hit: self.uav_radius + HIT_MARGIN,
         };
         // Warm start: previous solution shifted by one knot, rotated into this ego frame.
         let mut mu: Vec<Vec3> = match &self.warm {
