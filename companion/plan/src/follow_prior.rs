@@ -7,8 +7,18 @@
 //!   there), and at a delay the follower neither cuts corners nor overtakes in turns.
 //! - [`follow_prior`]: a double integrator starting from the UAV state that tracks that path with a
 //!   critically damped PD law under the speed and acceleration limits — smooth, feasible, anchored.
+use fafp_types::planner::PlannerInput;
 use fafp_types::vehicle::Limits;
 use fafp_types::Vec3;
+
+/// The lagged path of the input's most confident target future (the target held where it is when
+/// there is none): the reference the follow prior, Future-MPC and the candidate score track.
+pub fn lagged_reference(input: &PlannerInput, follow: f32) -> Vec<Vec3> {
+    let f = input.futures;
+    let target = *input.target_history.last().unwrap_or(&Vec3::zeros());
+    let future = f.hypotheses.get(f.best()).cloned().unwrap_or_else(|| vec![target; input.horizon]);
+    lagged_target_path(input.target_history, &future, input.dt, follow)
+}
 
 /// `history` ends at the current target (t = 0); `future[i]` is at t = (i+1)·dt. Returns one point
 /// per future step. The delay is `follow / v_target` with the target speed from its last two samples.

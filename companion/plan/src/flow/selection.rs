@@ -13,7 +13,7 @@
 //! Future-MPC), d the clearance the repair measured against (seen space included) for the executable
 //! prefix and the obstacle geometry alone beyond it (the rest is replanned before it is flown, and
 //! seen space ends a few metres ahead), d_safe the repair's and r_hit the UAV radius plus 0.05 m.
-use crate::follow_prior::lagged_target_path;
+use crate::follow_prior::lagged_reference;
 use crate::planners::FOLLOW_DISTANCE;
 use crate::safety::clearance::Clearance;
 use fafp_types::planner::PlannerInput;
@@ -64,9 +64,7 @@ pub struct Scorer<'a> {
 
 impl<'a> Scorer<'a> {
     pub fn new(input: &PlannerInput, prefix: &'a dyn Clearance, beyond: &'a dyn Clearance, k_prefix: usize, d_safe: f32, r_hit: f32) -> Self {
-        let h = input.horizon;
-        let future = input.futures.hypotheses.get(input.futures.best()).cloned().unwrap_or_else(|| vec![*input.target_history.last().unwrap_or(&Vec3::zeros()); h]);
-        Scorer { reference: lagged_target_path(input.target_history, &future, input.dt, FOLLOW_DISTANCE), prefix, beyond, k_prefix, d_safe, r_hit }
+        Scorer { reference: lagged_reference(input, FOLLOW_DISTANCE), prefix, beyond, k_prefix, d_safe, r_hit }
     }
 
     /// J of one candidate (lower is better); non-finite waypoints score +∞.

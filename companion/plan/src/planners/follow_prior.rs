@@ -2,7 +2,7 @@
 //! normalised around; see [`crate::follow_prior`]). A diagnostic baseline: what the learned
 //! planners add on top of it is the obstacle handling they learned from the expert.
 use fafp_types::error::Result;
-use crate::follow_prior::{follow_prior, lagged_target_path};
+use crate::follow_prior::{follow_prior, lagged_reference};
 use fafp_types::planner::{Planner, PlannerInput};
 use fafp_types::Vec3;
 
@@ -15,10 +15,7 @@ impl Planner for FollowPrior {
     }
 
     fn plan(&mut self, input: &PlannerInput) -> Result<Vec<Vec3>> {
-        let target = *input.target_history.last().unwrap_or(&Vec3::zeros());
-        let f = input.futures;
-        let future = f.hypotheses.get(f.best()).cloned().unwrap_or_else(|| vec![target; input.horizon]);
-        let path = lagged_target_path(input.target_history, &future, input.dt, super::FOLLOW_DISTANCE);
+        let path = lagged_reference(input, super::FOLLOW_DISTANCE);
         Ok(follow_prior(input.uav.position, input.uav.velocity, &path, input.dt, &input.limits))
     }
 }

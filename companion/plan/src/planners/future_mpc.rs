@@ -127,13 +127,7 @@ impl Planner for FutureMpc {
         let h = input.horizon;
         let knot_every = input.k_exec.max(1);
         let n_knots = h.div_ceil(knot_every) + 1;
-        let futures = input.futures;
-        let future: Vec<Vec3> = futures
-            .hypotheses
-            .get(futures.best())
-            .cloned()
-            .unwrap_or_else(|| vec![*input.target_history.last().unwrap_or(&Vec3::zeros()); h]);
-        let reference = crate::follow_prior::lagged_target_path(input.target_history, &future, input.dt, self.standoff);
+        let reference = crate::follow_prior::lagged_reference(input, self.standoff);
         let cylinders = fit_cylinders(input.obstacles, -input.frame.origin.z);
         let prob = Problem {
             v0: input.uav.velocity,
