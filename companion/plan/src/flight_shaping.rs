@@ -8,6 +8,7 @@ use crate::safety::feasibility::max_step;
 use crate::smoothing::{Shaping, SmoothConfig};
 use fafp_types::planner::Planner;
 use fafp_types::protocol::ReplanSetup;
+use fafp_types::speed_clearance::SpeedClearance;
 use serde::{Deserialize, Serialize};
 
 /// Every field but the later `catch_up` and `catch_up_lag_s` is required in a method file, so a file says everything that
@@ -46,6 +47,15 @@ pub struct FlightShaping {
     /// only (the ablation: 192 of 1081 replayed real-PX4 prefixes then left seen space).
     #[serde(default = "d_true")]
     pub seen_space: bool,
+    /// Extra clearance per m/s a waypoint is planned faster than `clearance_above_speed_mps` (s), at
+    /// most `clearance_speed_max_m`, in the repair (RSEPSS d_safe / d_trigger) and the smoothing's
+    /// floor, not in the prefix guard ([`SpeedClearance`]). 0 = off.
+    #[serde(default)]
+    pub clearance_per_speed_s: f32,
+    #[serde(default = "d_above_speed")]
+    pub clearance_above_speed_mps: f32,
+    #[serde(default = "d_speed_max")]
+    pub clearance_speed_max_m: f32,
 }
 
 fn d_catch_up_lag() -> f32 {
@@ -54,6 +64,14 @@ fn d_catch_up_lag() -> f32 {
 
 fn d_true() -> bool {
     true
+}
+
+fn d_above_speed() -> f32 {
+    1.5
+}
+
+fn d_speed_max() -> f32 {
+    0.3
 }
 
 impl Default for FlightShaping {
@@ -69,6 +87,9 @@ impl Default for FlightShaping {
             catch_up: false,
             catch_up_lag_s: CATCH_UP_LAG_S,
             seen_space: true,
+            clearance_per_speed_s: 0.0,
+            clearance_above_speed_mps: d_above_speed(),
+            clearance_speed_max_m: d_speed_max(),
         }
     }
 }
@@ -90,12 +111,18 @@ impl FlightShaping {
         if self.smooth_iterations > 1000 {
             return Err(("smooth_iterations", "must be <= 1000".into()));
         }
-        Ok(())
+        self.speed_clearance(0.2).map_or(Ok(()), |s| s.validate())
     }
 
-    /// Set the clearance margin and, with `repair_max_step`, the repair's step bound on `planner`.
+    /// The speed-dependent clearance for waypoints `dt` apart, when `clearance_per_speed_s` is on.
+    pub fn speed_clearance(&self, dt: f32) -> Option<SpeedClearance> {
+        (self.clearance_per_speed_s != 0.0).then_some(SpeedClearance { per_speed_s: self.clearance_per_speed_s, above_mps: self.clearance_above_speed_mps, max_m: self.clearance_speed_max_m, dt })
+    }
+
+    /// Set the clearance margins and, with `repair_max_step`, the repair's step bound on `planner`.
     pub fn configure(&self, planner: &mut dyn Planner, setup: &ReplanSetup) {
         planner.set_clearance_margin(self.clearance_margin_m);
+        planner.set_speed_clearance(self.speed_clearance(setup.rollout.dt));
         if self.repair_max_step {
             planner.set_max_step(max_step(setup.max_speed, setup.rollout.dt));
         }
@@ -114,6 +141,7 @@ impl FlightShaping {
                 iterations: self.smooth_iterations,
                 max_shift: self.smooth_max_shift_m,
                 min_clearance: floor,
+                speed: self.speed_clearance(setup.rollout.dt),
                 ..Default::default()
             },
         }

@@ -18,6 +18,7 @@ use crate::catch_up::CatchUp;
 use crate::observe::Observation;
 use crate::safety::clearance::{self, Clearance, Geometry};
 use crate::safety::seen_space::SeenSpace;
+use fafp_types::speed_clearance::{self, SpeedClearance};
 use fafp_types::Vec3;
 
 /// How a plan is shaped before it is flown: eased in from the start velocity, then smoothed. One
@@ -81,11 +82,14 @@ pub struct SmoothConfig {
     pub min_clearance: f32,
     /// Largest distance a waypoint may end from where the planner put it (m).
     pub max_shift: f32,
+    /// Each waypoint's floor grows by the speed it is planned at, as the planner's repair does
+    /// ([`SpeedClearance`]): smoothing does not straighten a fast plan back toward the trees it passes.
+    pub speed: Option<SpeedClearance>,
 }
 
 impl Default for SmoothConfig {
     fn default() -> Self {
-        SmoothConfig { iterations: 0, step: 0.1, min_clearance: 0.6, max_shift: 0.5 }
+        SmoothConfig { iterations: 0, step: 0.1, min_clearance: 0.6, max_shift: 0.5, speed: None }
     }
 }
 
@@ -102,6 +106,7 @@ pub fn smooth(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, model: &dyn Clearance,
     pts.push(p0);
     pts.extend_from_slice(traj);
     let clear = |q: &Vec3| model.nearest(q).map_or(f32::INFINITY, |(d, _)| d);
+    let floor = speed_clearance::extra(cfg.speed.as_ref(), traj, p0).into_iter().map(|e| cfg.min_clearance + e).collect::<Vec<_>>();
     let n = pts.len();
     let mut acc = vec![Vec3::zeros(); n];
     for _ in 0..cfg.iterations {
@@ -122,7 +127,7 @@ pub fn smooth(traj: &[Vec3], p0: Vec3, v0: Vec3, dt: f32, model: &dyn Clearance,
                 q = traj[j - 2] + from_plan * (cfg.max_shift / from_plan.norm());
             }
             let before = clear(&old[j]);
-            if q.iter().all(|v| v.is_finite()) && clear(&q) >= before.min(cfg.min_clearance) {
+            if q.iter().all(|v| v.is_finite()) && clear(&q) >= before.min(floor[j - 2]) {
                 pts[j] = q;
             }
         }
@@ -255,6 +260,26 @@ mod tests {
                 assert!(db >= da.min(cfg.min_clearance) - 1e-5, "clearance {da} -> {db}");
             }
         }
+    }
+
+    #[test]
+    fn a_fast_plan_keeps_its_speed_clearance_through_the_smoothing() {
+        // 3 m/s past a post it bends round at 0.8 m: smoothing straightens it toward the post down to
+        // the 0.6 m floor, but not below 0.6 + 0.1 s × (3 − 1.5) m/s = 0.75 m with the speed clearance.
+        let model = Cylinders(vec![Cylinder { cx: 3.0, cy: 0.0, r: 0.1, z0: f32::NEG_INFINITY, z1: 10.0 }]);
+        let plan: Vec<Vec3> = (1..=32).map(|k| {
+            let x = 0.6 * k as f32;
+            Vec3::new(x, -0.9 * (-(x - 3.0).powi(2) / 2.0).exp(), 0.0)
+        }).collect();
+        let lowest = |t: &[Vec3]| t.iter().map(|q| model.nearest(q).unwrap().0).fold(f32::INFINITY, f32::min);
+        let cfg = SmoothConfig { iterations: 250, max_shift: 0.8, ..Default::default() };
+        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, dt: 0.2 };
+        let v0 = Vec3::new(3.0, 0.0, 0.0);
+        let plain = smooth(&plan, Vec3::zeros(), v0, 0.2, &model, &cfg);
+        let kept = smooth(&plan, Vec3::zeros(), v0, 0.2, &model, &SmoothConfig { speed: Some(speed), ..cfg });
+        assert!(lowest(&plan) > 0.79, "the test's plan passes at 0.8 m ({})", lowest(&plan));
+        assert!(lowest(&plain) < 0.7, "without it smoothing cuts toward the post ({})", lowest(&plain));
+        assert!(lowest(&kept) >= 0.75 - 1e-4, "with it not below the speed floor ({})", lowest(&kept));
     }
 
     #[test]

@@ -281,6 +281,15 @@ pub struct PlanningCfg {
     /// (`ours`) does (`fafp_plan::smoothing::Shaping::unseen_margin`); false = obstacles only.
     #[serde(default = "d_true")]
     pub shaping_in_seen_space: bool,
+    /// Extra clearance per m/s a waypoint is planned faster than `clearance_above_speed_mps` (s), at
+    /// most `clearance_speed_max_m`, in the repair and the smoothing's floor
+    /// (`fafp_types::speed_clearance`). 0 = off.
+    #[serde(default = "d_clearance_per_speed")]
+    pub clearance_per_speed_s: f32,
+    #[serde(default = "d_clearance_above_speed")]
+    pub clearance_above_speed_mps: f32,
+    #[serde(default = "d_clearance_speed_max")]
+    pub clearance_speed_max_m: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -580,6 +589,9 @@ fn d_flight_altitude() -> f32 { 2.5 }
 fn d_trail_guide() -> bool { FlightShaping::default().trail_guide }
 fn d_catch_up() -> bool { FlightShaping::default().catch_up }
 fn d_catch_up_lag() -> f32 { FlightShaping::default().catch_up_lag_s }
+fn d_clearance_per_speed() -> f32 { FlightShaping::default().clearance_per_speed_s }
+fn d_clearance_above_speed() -> f32 { FlightShaping::default().clearance_above_speed_mps }
+fn d_clearance_speed_max() -> f32 { FlightShaping::default().clearance_speed_max_m }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }
@@ -632,6 +644,9 @@ impl PlanningCfg {
             catch_up: self.catch_up,
             catch_up_lag_s: self.catch_up_lag_s,
             seen_space: self.shaping_in_seen_space,
+            clearance_per_speed_s: self.clearance_per_speed_s,
+            clearance_above_speed_mps: self.clearance_above_speed_mps,
+            clearance_speed_max_m: self.clearance_speed_max_m,
         }
     }
 
@@ -642,11 +657,11 @@ impl PlanningCfg {
         if own != FlightShaping::default() && own != s {
             return Err(field_err(
                 "planning",
-                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space) too: keep one",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m) too: keep one",
             ));
         }
-        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, seen_space } = s;
-        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space: seen_space, ..self.clone() };
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space: seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m, ..self.clone() };
         Ok(())
     }
 }

@@ -8,6 +8,7 @@
 //! | [`protocol`] | the replan protocol's numbers and what a replan needs of the vehicle ([`protocol::ReplanSetup`]) |
 //! | [`ego`] | the ego frame every planner works in |
 //! | [`rng`] | the seeded random numbers every deterministic part draws from |
+//! | [`speed_clearance`] | the extra obstacle clearance a waypoint gets for the speed it is flown at |
 //! | [`error`] | the error type of the planning crates |
 //!
 //! World frame: ENU (x east, y north, z up), metres, f32. See docs/INTERFACES.md.
@@ -18,6 +19,7 @@ pub mod planner;
 pub mod predictor;
 pub mod protocol;
 pub mod rng;
+pub mod speed_clearance;
 pub mod vehicle;
 
 pub use error::{CoreError, Result};

@@ -56,6 +56,9 @@ pub trait Planner: Send {
     /// executable prefix (it never lengthens one beyond this): `companion run` passes its plan check's
     /// bound when `planning.repair_max_step` is on. Planners without a repair ignore it.
     fn set_max_step(&mut self, _max_step: f32) {}
+    /// Extra clearance with the speed a waypoint is flown at, on top of the margin above
+    /// (`companion run`'s `planning.clearance_per_speed_s`). Planners without a repair ignore it.
+    fn set_speed_clearance(&mut self, _speed: Option<crate::speed_clearance::SpeedClearance>) {}
     /// How far inside the given views (`PlannerInput::views`) the planner's repair keeps its
     /// executable prefix (m), if it does: `companion run`'s plan shaping then keeps to seen space too.
     fn unseen_margin(&self) -> Option<f32> {

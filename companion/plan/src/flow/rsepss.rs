@@ -24,6 +24,7 @@
 //! every step's repaired candidate too. See docs/results/benchmarks_history.md,
 //! "Benchmark v1: where contacts come from, and FCITL tracking" and "Benchmark v1: the executable-prefix guard, and the paper suite with it".
 use crate::safety::clearance::{chord_samples, Clearance, Points};
+use fafp_types::speed_clearance::{self, SpeedClearance};
 use fafp_types::error::{CoreError, Result};
 use serde::{Deserialize, Serialize};
 use fafp_types::Vec3;
@@ -81,6 +82,11 @@ pub struct RsepssConfig {
     /// ([`crate::safety::seen_space`]). `None`, or no views given (all-round sensing): obstacles
     /// only (the paper). Our extension.
     pub unseen_margin: Option<f32>,
+    /// Each prefix point's d_safe and d_trigger grow with the speed it is flown at
+    /// ([`SpeedClearance`]; the guard's bound does not). Set by `companion run`'s flight shaping
+    /// (`[shaping]` `clearance_per_speed_s`), never by a method file's `[rsepss]`. `None`: the paper.
+    #[serde(skip)]
+    pub speed: Option<SpeedClearance>,
 }
 
 /// Sample spacing along a segment for `RsepssConfig::segments` (m).
@@ -89,7 +95,7 @@ pub const SEGMENT_STEP: f32 = 0.2;
 impl Default for RsepssConfig {
     /// The paper's final configuration (Appendix "Implementation and Training Details").
     fn default() -> Self {
-        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false, max_step: None, unseen_margin: None }
+        RsepssConfig { k_corr: 8, d_safe: 0.60, d_trigger: 0.75, top_k: 3, iterations: 3, smooth_iterations: 1, smooth_weight: 0.05, step_cap: 0.80, segments: false, spread: false, pair: false, guard: None, guard_turn: false, guard_every_step: false, max_step: None, unseen_margin: None, speed: None }
     }
 }
 
@@ -159,6 +165,9 @@ impl RsepssConfig {
         if let Some(m) = self.max_step {
             pos("max_step", m)?;
         }
+        if let Some(s) = &self.speed {
+            s.validate()?;
+        }
         Ok(())
     }
 }
@@ -216,6 +225,10 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
     if model.nearest(&anchor).is_none() || k == 0 {
         return Ok((out, rep));
     }
+    // d_safe of prefix point j (with the speed it is flown at, when `speed` is set); d_trigger
+    // keeps its offset above it.
+    let extra = speed_clearance::extra(cfg.speed.as_ref(), &out[..k], anchor);
+    let d_safe = |j: usize| cfg.d_safe + extra[j];
     // (clearance, outward direction, segment parameter of the worst sample) of point j reached from
     // `prev`: the point alone, or with its incoming segment when `segments` is on.
     let worst = |prev: &Vec3, q: &Vec3| -> Option<(f32, Vec3, f32)> {
@@ -243,7 +256,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         }
     };
     let clear_j = |out: &[Vec3], j: usize| worst(&prev_of(out, j), &out[j]).map_or(f32::INFINITY, |w| w.0);
-    let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger - clear_j(out, j)).max(0.0);
+    let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger + extra[j] - clear_j(out, j)).max(0.0);
     rep.max_risk_before = (0..k).map(|j| risk_j(&out, j)).fold(0.0, f32::max);
     let mut moved = vec![false; k];
     for _ in 0..cfg.iterations {
@@ -267,18 +280,18 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
             let q = out[j];
             let prev = prev_of(&out, j);
             let Some((d, u, at)) = worst(&prev, &q) else { continue };
-            if d >= cfg.d_safe {
+            if d >= d_safe(j) {
                 continue;
             }
             if cfg.pair && cfg.segments && j > 0 && at < 1.0 {
                 // Lift the sample at s by (d_safe − d): Δ_prev = (1−s)·c·u, Δ_q = s·c·u with
                 // c = (d_safe − d) / ((1−s)² + s²), both scaled down together to the step cap.
                 let (a, b) = (1.0 - at, at);
-                let c = (cfg.d_safe - d) / (a * a + b * b);
+                let c = (d_safe(j) - d) / (a * a + b * b);
                 let scale = (cfg.step_cap / (a.max(b) * c)).min(1.0);
                 let (mut dp, mut dq) = (u * (a * c * scale), u * (b * c * scale));
-                let hinge = |p: &Vec3| (cfg.d_safe - clearance(p)).max(0.0);
-                let (hp, hq) = (hinge(&prev), hinge(&q));
+                let hinge = |i: usize, p: &Vec3| (d_safe(i) - clearance(p)).max(0.0);
+                let (hp, hq) = (hinge(j - 1, &prev), hinge(j, &q));
                 for _ in 0..5 {
                     let (np, nq) = (prev + dp, q + dq);
                     let steps = cfg.max_step.is_none() || {
@@ -287,7 +300,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
                         t[j - 1] = np;
                         a && steps_ok(&t, j, &nq)
                     };
-                    if steps && hinge(&np) <= hp && hinge(&nq) <= hq && worst(&np, &nq).map_or(true, |w| w.0 > d) {
+                    if steps && hinge(j - 1, &np) <= hp && hinge(j, &nq) <= hq && worst(&np, &nq).map_or(true, |w| w.0 > d) {
                         out[j - 1] = np;
                         out[j] = nq;
                         moved[j - 1] = true;
@@ -300,7 +313,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
                 continue;
             }
             // Moving the end point by η moves a segment sample at parameter s by s·η.
-            let mut eta = ((cfg.d_safe - d) / at.max(0.25)).min(cfg.step_cap);
+            let mut eta = ((d_safe(j) - d) / at.max(0.25)).min(cfg.step_cap);
             let d_point = clearance(&q);
             for _ in 0..5 {
                 let cand = q + u * eta;
@@ -331,7 +344,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
             let before = if j == 0 { anchor } else { prev[j - 1] };
             let after = if j + 1 < prev.len() { prev[j + 1] } else { prev[j] };
             let cand = prev[j] + (before + after - prev[j] * 2.0) * cfg.smooth_weight;
-            let hinge = |q: &Vec3| (cfg.d_safe - clearance(q)).max(0.0);
+            let hinge = |q: &Vec3| (d_safe(j) - clearance(q)).max(0.0);
             if hinge(&cand) <= hinge(&prev[j]) {
                 out[j] = cand;
             }
@@ -360,6 +373,25 @@ mod tests {
         for (a, b) in r.iter().zip(&t) {
             assert!((a - b).norm() < 1e-5);
         }
+    }
+
+    #[test]
+    fn a_fast_prefix_is_pushed_farther_than_a_slow_one() {
+        // The same post 0.3 m off a line flown at 1 m/s (0.2 m steps) and at 5 m/s (1.0 m steps):
+        // with 0.1 s per m/s above 1.5 m/s (at most 0.3 m), the slow line is repaired to d_safe, the
+        // fast one to d_safe + 0.3 m.
+        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, dt: 0.2 };
+        let cfg = RsepssConfig { speed: Some(speed), ..Default::default() };
+        let obs = [Vec3::new(1.0, 0.3, 0.0)];
+        let line = |step: f32| (1..=64).map(|i| Vec3::new(step * i as f32, 0.0, 0.0)).collect::<Vec<_>>();
+        let nearest = |t: &[Vec3]| t[..8].iter().map(|q| (q - obs[0]).norm()).fold(f32::INFINITY, f32::min);
+        let slow = rsepss(&line(0.2), &obs, Vec3::zeros(), &cfg).unwrap().0;
+        let slow_paper = rsepss(&line(0.2), &obs, Vec3::zeros(), &RsepssConfig::default()).unwrap().0;
+        assert_eq!(slow, slow_paper, "below the threshold speed nothing changes");
+        let fast = rsepss(&line(1.0), &obs, Vec3::zeros(), &cfg).unwrap().0;
+        let fast_paper = rsepss(&line(1.0), &obs, Vec3::zeros(), &RsepssConfig::default()).unwrap().0;
+        assert!((nearest(&fast_paper) - 0.6).abs() < 0.05, "{}", nearest(&fast_paper));
+        assert!(nearest(&fast) >= 0.9 - 0.02, "fast prefix repaired to {}", nearest(&fast));
     }
 
     #[test]

@@ -195,6 +195,14 @@ impl SamplerConfig {
         }
     }
 
+    /// The same configuration with the repair's clearances growing with speed ([`RsepssConfig::speed`]).
+    pub fn with_speed_clearance(mut self, speed: Option<fafp_types::speed_clearance::SpeedClearance>) -> Self {
+        if let Safety::Embedded(r) | Safety::PostHoc(r) = &mut self.safety {
+            r.speed = speed;
+        }
+        self
+    }
+
     /// The same configuration with `margin` (m) added to its safety distances.
     pub fn with_clearance_margin(mut self, margin: f32) -> Self {
         let m = margin.max(0.0);
@@ -337,6 +345,10 @@ impl Planner for FlowPlanner {
 
     fn set_max_step(&mut self, max_step: f32) {
         self.config = self.config.with_max_step(max_step);
+    }
+
+    fn set_speed_clearance(&mut self, speed: Option<fafp_types::speed_clearance::SpeedClearance>) {
+        self.config = self.config.with_speed_clearance(speed);
     }
 
     fn unseen_margin(&self) -> Option<f32> {
