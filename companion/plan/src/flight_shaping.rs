@@ -97,11 +97,7 @@ impl Default for FlightShaping {
 impl FlightShaping {
     /// Refuse values out of range: `Err((field, why))`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        for (field, v) in [("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((field, format!("must be a finite number >= 0, got {v}")));
-            }
-        }
+        fafp_types::error::non_negative(&[("clearance_margin_m", self.clearance_margin_m), ("replan_from_plan_within_m", self.replan_from_plan_within_m), ("smooth_max_shift_m", self.smooth_max_shift_m)])?;
         if !(self.catch_up_lag_s.is_finite() && self.catch_up_lag_s > 0.0) {
             return Err(("catch_up_lag_s", format!("must be a finite number > 0, got {}", self.catch_up_lag_s)));
         }

@@ -27,3 +27,12 @@ pub enum CoreError {
 }
 
 pub type Result<T> = std::result::Result<T, CoreError>;
+
+/// `Err((field, why))` for the first of `fields` that is not a finite number >= 0: the range check of
+/// config fields whose zero means "off".
+pub fn non_negative(fields: &[(&'static str, f32)]) -> std::result::Result<(), (&'static str, String)> {
+    match fields.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+        Some((field, v)) => Err((field, format!("must be a finite number >= 0, got {v}"))),
+        None => Ok(()),
+    }
+}

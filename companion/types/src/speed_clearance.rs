@@ -36,11 +36,7 @@ impl SpeedClearance {
 
     /// Refuse values out of range: `Err((field, why))` (field names as in a `[shaping]` table).
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        for (field, v) in [("clearance_per_speed_s", self.per_speed_s), ("clearance_above_speed_mps", self.above_mps), ("clearance_speed_max_m", self.max_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((field, format!("must be a finite number >= 0, got {v}")));
-            }
-        }
+        crate::error::non_negative(&[("clearance_per_speed_s", self.per_speed_s), ("clearance_above_speed_mps", self.above_mps), ("clearance_speed_max_m", self.max_m)])?;
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(("dt", format!("must be a finite number > 0, got {}", self.dt)));
         }

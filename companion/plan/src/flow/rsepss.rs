@@ -24,7 +24,7 @@
 //! every step's repaired candidate too. See docs/results/benchmarks_history.md,
 //! "Benchmark v1: where contacts come from, and FCITL tracking" and "Benchmark v1: the executable-prefix guard, and the paper suite with it".
 use crate::safety::clearance::{chord_samples, Clearance, Points};
-use fafp_types::speed_clearance::{self, SpeedClearance};
+use fafp_types::speed_clearance::SpeedClearance;
 use fafp_types::error::{CoreError, Result};
 use serde::{Deserialize, Serialize};
 use fafp_types::Vec3;
@@ -227,8 +227,10 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
     }
     // d_safe of prefix point j (with the speed it is flown at, when `speed` is set); d_trigger
     // keeps its offset above it.
-    let extra = speed_clearance::extra(cfg.speed.as_ref(), &out[..k], anchor);
-    let d_safe = |j: usize| cfg.d_safe + extra[j];
+    // Nothing is allocated when `speed` is off: this runs at every sampling step.
+    let extra = cfg.speed.map(|s| s.extra(&out[..k], anchor)).unwrap_or_default();
+    let extra_j = |j: usize| extra.get(j).copied().unwrap_or(0.0);
+    let d_safe = |j: usize| cfg.d_safe + extra_j(j);
     // (clearance, outward direction, segment parameter of the worst sample) of point j reached from
     // `prev`: the point alone, or with its incoming segment when `segments` is on.
     let worst = |prev: &Vec3, q: &Vec3| -> Option<(f32, Vec3, f32)> {
@@ -256,7 +258,7 @@ pub fn rsepss_with(traj: &[Vec3], model: &dyn Clearance, anchor: Vec3, cfg: &Rse
         }
     };
     let clear_j = |out: &[Vec3], j: usize| worst(&prev_of(out, j), &out[j]).map_or(f32::INFINITY, |w| w.0);
-    let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger + extra[j] - clear_j(out, j)).max(0.0);
+    let risk_j = |out: &[Vec3], j: usize| weight(j) * (cfg.d_trigger + extra_j(j) - clear_j(out, j)).max(0.0);
     rep.max_risk_before = (0..k).map(|j| risk_j(&out, j)).fold(0.0, f32::max);
     let mut moved = vec![false; k];
     for _ in 0..cfg.iterations {
