@@ -1,17 +1,19 @@
 //! Single-observation inference in plain loops over the checkpoint's weights: the same function as
 //! `PredictorNet::forward` at batch 1 (a test holds them equal), without candle's per-op overhead,
-//! which dominates at this size (≈ 60 small ops per Mamba layer and token). Every linear layer over
-//! a set of rows (points, tokens) is one `gemm` call. `predict_time` (examples/) measures it.
+//! which dominates at this size (≈ 60 small ops per Mamba layer and token). Every linear layer is one
+//! call of the fixed-order matmul [`mm`], so a prediction rounds the same on every x86-64 CPU.
+//! `predict_time` (examples/) measures it.
 use crate::config::Config;
 use crate::error::{NetError, Result};
 use crate::features::{Canon, RawFeatures, CTX_FEATS, POINT_FEATS, TOKEN_FEATS};
 use crate::stats::{normalise, Stats};
 use candle_core::Tensor;
+use fafp_kernels::{mm, View};
 use std::collections::HashMap;
 
-/// y = W x + b with W stored [out, in] row-major (torch/candle layout).
+/// y = x Wᵀ + b with Wᵀ stored `[in, out]` row-major, which [`mm`] streams without repacking.
 struct Dense {
-    w: Vec<f32>,
+    wt: Vec<f32>,
     b: Option<Vec<f32>>,
     n_in: usize,
     n_out: usize,
@@ -22,26 +24,11 @@ impl Dense {
         *y = self.rows(x, 1);
     }
 
-    /// `rows` inputs (row-major, rows × n_in) → rows × n_out: one gemm call for several rows (points,
-    /// tokens), lane-split dot products for a single one.
+    /// `rows` inputs (row-major, rows × n_in) → rows × n_out: one fixed-order matmul.
     fn rows(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let (k, n) = (self.n_in, self.n_out);
-        assert!(x.len() >= rows * k && self.w.len() == n * k, "dense operand shapes");
         let mut y = vec![0.0f32; rows * n];
-        if rows < GEMM_MIN_ROWS {
-            for (xr, yr) in x.chunks_exact(k).zip(y.chunks_exact_mut(n)) {
-                for (o, v) in yr.iter_mut().enumerate() {
-                    *v = dot(&self.w[o * k..(o + 1) * k], xr);
-                }
-            }
-        } else if rows > 0 {
-            // SAFETY: y is rows × n (row-major), x rows × k (row-major), and Wᵀ is read as k × n from
-            // the [n, k] row-major weight: every index gemm touches lies inside the three buffers
-            // (asserted above), and y is a unique borrow.
-            unsafe {
-                gemm::gemm(rows, n, k, y.as_mut_ptr(), 1, n as isize, false, x.as_ptr(), 1, k as isize, self.w.as_ptr(), k as isize, 1, 1.0, 1.0, false, false, false, gemm::Parallelism::None);
-            }
-        }
+        mm(rows, n, k, &mut y, n, false, View::rows(x, k), View::rows(&self.wt, n), 1.0);
         if let Some(b) = &self.b {
             for r in y.chunks_exact_mut(n) {
                 r.iter_mut().zip(b).for_each(|(v, c)| *v += c);
@@ -49,23 +36,6 @@ impl Dense {
         }
         y
     }
-}
-
-/// Fewer rows than this (one) go through [`dot`] instead of gemm.
-const GEMM_MIN_ROWS: usize = 2;
-
-/// Dot product in 8 independent lanes, so the compiler can vectorise it (a single running sum
-/// cannot be reordered).
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0.0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for i in 0..8 {
-            acc[i] += x[i] * y[i];
-        }
-    }
-    acc.iter().sum::<f32>() + ra.iter().zip(rb).map(|(x, y)| x * y).sum::<f32>()
 }
 
 struct Mixer {
@@ -119,8 +89,97 @@ fn silu(x: f32) -> f32 {
     x / (1.0 + exp(-x))
 }
 
+/// ln(1 + y) for y in [0, 1] to a few ulp: Cephes `logf` on 1 + y reduced to [√½, √2), and y − y²/2
+/// below 1e-4. Branch-free, so loops of it vectorise (libm's
+/// `log1pf` was a sixth of a prediction).
+#[inline(always)]
+fn ln_1p_unit(y: f32) -> f32 {
+    let z = 1.0 + y;
+    let big = z > std::f32::consts::SQRT_2;
+    let (m, e) = if big { (z * 0.5, 1.0f32) } else { (z, 0.0) };
+    let x = m - 1.0;
+    let x2 = x * x;
+    let p = 7.037_683_6e-2_f32;
+    let p = p * x - 1.151_461_1e-1;
+    let p = p * x + 1.167_699_9e-1;
+    let p = p * x - 1.242_014_1e-1;
+    let p = p * x + 1.424_932_3e-1;
+    let p = p * x - 1.666_805_8e-1;
+    let p = p * x + 2.000_071_5e-1;
+    let p = p * x - 2.499_999_4e-1;
+    let p = p * x + 3.333_333_1e-1;
+    let r = p * x * x2 + e * -2.121_944_4e-4 - 0.5 * x2 + x + e * 0.693_359_4;
+    // 1 + y rounded away part of y; ln(z)·y/(z − 1) puts it back to first order (z − 1 is exact).
+    if y < 1e-4 { y - 0.5 * y * y } else { r * (y / (z - 1.0)) }
+}
+
+/// softplus(x) = max(x, 0) + ln(1 + e^(−|x|)), stable for any x.
+#[inline(always)]
 fn softplus(x: f32) -> f32 {
-    x.max(0.0) + exp(-x.abs()).ln_1p()
+    x.max(0.0) + ln_1p_unit(exp(-x.abs()))
+}
+
+/// The mixer's element-wise work between its projections, over L tokens of d_inner channels.
+mod scan {
+    use super::{exp, silu, softplus};
+    use fafp_kernels::multiversion;
+
+    /// Depthwise causal convolution over the tokens (zero padding before the first), then SiLU:
+    /// `xz` is L × 2di (x then z), `w` is [kc, di], `u` gets L × di.
+    #[inline(always)]
+    fn conv_silu_body(l: usize, di: usize, kc: usize, xz: &[f32], w: &[f32], b: &[f32], u: &mut [f32]) {
+        for t in 0..l {
+            let ut = &mut u[t * di..(t + 1) * di];
+            ut.copy_from_slice(&b[..di]);
+            for k in 0..kc {
+                // Tap k reads token t + k − (kc − 1).
+                if let Some(src) = (t + k).checked_sub(kc - 1) {
+                    let (wk, xs) = (&w[k * di..(k + 1) * di], &xz[src * 2 * di..src * 2 * di + di]);
+                    for ((o, w), x) in ut.iter_mut().zip(wk).zip(xs) {
+                        *o += w * x;
+                    }
+                }
+            }
+            ut.iter_mut().for_each(|v| *v = silu(*v));
+        }
+    }
+
+    /// The selective scan: per token t and channel c, Δ = softplus(δ), h ← e^(Δ·A)·h + Δ·u·B and
+    /// y = (C·h + D·u)·SiLU(z). `dbc` is L × (r + 2n) (Δ rank, B, C), `a` is [di, n], `h` is di × n
+    /// state (zero on entry), `tmp` di × n scratch, `y` gets L × di.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn selective_scan_body(l: usize, di: usize, n: usize, r: usize, delta: &mut [f32], u: &[f32], dbc: &[f32], xz: &[f32], a: &[f32], d_skip: &[f32], h: &mut [f32], tmp: &mut [f32], y: &mut [f32]) {
+        let w = r + 2 * n;
+        delta.iter_mut().for_each(|v| *v = softplus(*v));
+        for t in 0..l {
+            let (bm, cm) = (&dbc[t * w + r..t * w + r + n], &dbc[t * w + r + n..t * w + w]);
+            let (dt, ut) = (&delta[t * di..(t + 1) * di], &u[t * di..(t + 1) * di]);
+            for ((tc, ac), d) in tmp.chunks_exact_mut(n).zip(a.chunks_exact(n)).zip(dt) {
+                tc.iter_mut().zip(ac).for_each(|(e, a)| *e = exp(d * a));
+            }
+            for (((hc, tc), d), uc) in h.chunks_exact_mut(n).zip(tmp.chunks_exact(n)).zip(dt).zip(ut) {
+                let du = d * uc;
+                for ((h, e), b) in hc.iter_mut().zip(tc).zip(bm) {
+                    *h = e * *h + du * b;
+                }
+            }
+            let yt = &mut y[t * di..(t + 1) * di];
+            for (c, yc) in yt.iter_mut().enumerate() {
+                let s: f32 = h[c * n..(c + 1) * n].iter().zip(cm).map(|(a, b)| a * b).sum();
+                *yc = (s + ut[c] * d_skip[c]) * silu(xz[t * 2 * di + di + c]);
+            }
+        }
+    }
+
+    multiversion!(
+        /// [`conv_silu_body`], vectorised for the CPU.
+        pub(super) conv_silu => conv_silu_body(l: usize, di: usize, kc: usize, xz: &[f32], w: &[f32], b: &[f32], u: &mut [f32])
+    );
+    multiversion!(
+        /// [`selective_scan_body`], vectorised for the CPU.
+        pub(super) selective_scan => selective_scan_body(l: usize, di: usize, n: usize, r: usize, delta: &mut [f32], u: &[f32], dbc: &[f32], xz: &[f32], a: &[f32], d_skip: &[f32], h: &mut [f32], tmp: &mut [f32], y: &mut [f32])
+    );
 }
 
 fn rms_norm(x: &[f32], w: &[f32]) -> Vec<f32> {
@@ -139,7 +198,7 @@ impl FastNet {
         let dense = |name: &str, bias: bool| -> Result<Dense> {
             let x = t.get(&format!("{name}.weight")).ok_or_else(|| NetError::Input(format!("missing tensor `{name}.weight`")))?;
             let (n_out, n_in) = x.dims2()?;
-            Ok(Dense { w: x.flatten_all()?.to_vec1::<f32>()?, b: if bias { Some(get(&format!("{name}.bias"))?) } else { None }, n_in, n_out })
+            Ok(Dense { wt: x.t()?.contiguous()?.flatten_all()?.to_vec1::<f32>()?, b: if bias { Some(get(&format!("{name}.bias"))?) } else { None }, n_in, n_out })
         };
         let layers = (0..cfg.n_layers)
             .map(|i| {
@@ -180,41 +239,15 @@ impl FastNet {
     fn mamba(&self, m: &Mixer, x: &[f32], l: usize) -> Vec<f32> {
         let (di, n, r, kc) = (self.cfg.d_inner(), self.cfg.d_state, self.cfg.dt_rank, self.cfg.d_conv);
         let xz = m.in_proj.rows(x, l); // L × 2di: x then z
-        // Depthwise causal convolution (zero padding before the first token), SiLU.
         let mut u = vec![0.0f32; l * di];
-        for t in 0..l {
-            for c in 0..di {
-                let mut s = m.conv_b[c];
-                for k in 0..kc {
-                    let src = t as isize + k as isize - (kc as isize - 1);
-                    if src >= 0 {
-                        s += m.conv_w[k * di + c] * xz[src as usize * 2 * di + c];
-                    }
-                }
-                u[t * di + c] = silu(s);
-            }
-        }
+        scan::conv_silu(l, di, kc, &xz, &m.conv_w, &m.conv_b, &mut u);
         let dbc = m.x_proj.rows(&u, l); // L × (r + 2n)
         let w = r + 2 * n;
         let dr: Vec<f32> = (0..l).flat_map(|t| dbc[t * w..t * w + r].to_vec()).collect();
-        let delta = m.dt_proj.rows(&dr, l); // L × di
-        let mut h = vec![0.0f32; di * n];
-        let mut y = vec![0.0f32; l * di];
+        let mut delta = m.dt_proj.rows(&dr, l); // L × di
+        let (mut h, mut tmp, mut y) = (vec![0.0f32; di * n], vec![0.0f32; di * n], vec![0.0f32; l * di]);
         debug_assert!(m.a.len() == di * n && dbc.len() == l * w);
-        for t in 0..l {
-            let (bm, cm) = (&dbc[t * w + r..t * w + r + n], &dbc[t * w + r + n..t * w + w]);
-            for c in 0..di {
-                let d = softplus(delta[t * di + c]);
-                let uc = u[t * di + c];
-                let (hc, ac) = (&mut h[c * n..(c + 1) * n], &m.a[c * n..(c + 1) * n]);
-                let du = d * uc;
-                for j in 0..n {
-                    hc[j] = exp(d * ac[j]) * hc[j] + du * bm[j];
-                }
-                let s: f32 = hc.iter().zip(cm).map(|(a, b)| a * b).sum();
-                y[t * di + c] = (s + uc * m.d_skip[c]) * silu(xz[t * 2 * di + di + c]);
-            }
-        }
+        scan::selective_scan(l, di, n, r, &mut delta, &u, &dbc, &xz, &m.a, &m.d_skip, &mut h, &mut tmp, &mut y);
         m.out_proj.rows(&y, l)
     }
 
@@ -273,6 +306,15 @@ impl FastNet {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn ln_1p_matches_libm_on_the_unit_interval() {
+        for i in 0..=200_000 {
+            let y = i as f32 * 5e-6;
+            let (a, b) = (super::ln_1p_unit(y) as f64, (y as f64).ln_1p());
+            assert!((a - b).abs() <= 2e-7 * b.max(1e-30) + 1e-12, "ln_1p({y}) = {a}, want {b}");
+        }
+    }
+
     #[test]
     fn exp_matches_libm() {
         for i in -2000..=2000 {
