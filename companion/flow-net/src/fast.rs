@@ -5,25 +5,25 @@
 //! computes the same function (pinned to the candle model by `tests/fast_parity.rs`) in about a third
 //! of the time.
 //!
-//! Layouts: activations are `[rows, width]` row-major; a linear layer keeps Wᵀ as `[in, out]`, which
-//! the matmul streams without repacking; attention heads are column slices of width d/heads.
+//! Layouts: activations are `[rows, width]` row-major; a linear layer keeps Wᵀ (`[in, out]`) packed
+//! once into the kernel's column panels; attention heads are column slices of width d/heads.
 use crate::config::{Config, Variant};
 use crate::error::{FlowNetError, Result};
 use crate::features::{aux_dim, fut_dim, hist_dim, CondFeatures, OBS_DIM, UAV_DIM};
 use crate::model::FlowNet;
 use crate::nn;
 use candle_core::Tensor;
-use fafp_kernels::{mm, View};
+use fafp_kernels::{mm, mm_panels, Panels, View};
 use std::sync::Mutex;
 
 fn to_vec(t: &Tensor) -> Result<Vec<f32>> {
     Ok(t.contiguous()?.flatten_all()?.to_vec1::<f32>()?)
 }
 
-/// y = x Wᵀ + b with Wᵀ stored `[i, o]`.
+/// y = x Wᵀ + b with Wᵀ (`[i, o]`) packed for the kernel.
 #[derive(Clone, Debug)]
 struct Lin {
-    wt: Vec<f32>,
+    wt: Panels,
     b: Vec<f32>,
     i: usize,
     o: usize,
@@ -58,7 +58,7 @@ impl Lin {
                 wt.extend_from_slice(&t[r * po..(r + 1) * po]);
             }
         }
-        Ok(Lin { wt, b, i, o })
+        Ok(Lin { wt: Panels::new(View::rows(&wt, o), i, o), b, i, o })
     }
 
     /// `y[rows, o] (+)= x[rows, i] Wᵀ + b`; `acc` adds onto y (residual connections).
@@ -71,8 +71,7 @@ impl Lin {
                 yr.copy_from_slice(&self.b);
             }
         }
-        let (x, w) = (View::rows(x, self.i), View::rows(&self.wt, self.o));
-        mm(rows, self.o, self.i, y, self.o, true, x, w, 1.0);
+        mm_panels(rows, y, self.o, true, View::rows(x, self.i), &self.wt, 1.0);
     }
 
     fn run(&self, rows: usize, x: &[f32]) -> Vec<f32> {

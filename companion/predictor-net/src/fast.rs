@@ -1,19 +1,19 @@
 //! Single-observation inference in plain loops over the checkpoint's weights: the same function as
 //! `PredictorNet::forward` at batch 1 (a test holds them equal), without candle's per-op overhead,
 //! which dominates at this size (≈ 60 small ops per Mamba layer and token). Every linear layer is one
-//! call of the fixed-order matmul [`mm`], so a prediction rounds the same on every x86-64 CPU.
+//! call of the fixed-order matmul [`mm_panels`], so a prediction rounds the same on every x86-64 CPU.
 //! `predict_time` (examples/) measures it.
 use crate::config::Config;
 use crate::error::{NetError, Result};
 use crate::features::{Canon, RawFeatures, CTX_FEATS, POINT_FEATS, TOKEN_FEATS};
 use crate::stats::{normalise, Stats};
 use candle_core::Tensor;
-use fafp_kernels::{mm, View};
+use fafp_kernels::{mm_panels, Panels, View};
 use std::collections::HashMap;
 
-/// y = x Wᵀ + b with Wᵀ stored `[in, out]` row-major, which [`mm`] streams without repacking.
+/// y = x Wᵀ + b with Wᵀ (`[in, out]`) packed once for the kernel.
 struct Dense {
-    wt: Vec<f32>,
+    wt: Panels,
     b: Option<Vec<f32>>,
     n_in: usize,
     n_out: usize,
@@ -28,7 +28,7 @@ impl Dense {
     fn rows(&self, x: &[f32], rows: usize) -> Vec<f32> {
         let (k, n) = (self.n_in, self.n_out);
         let mut y = vec![0.0f32; rows * n];
-        mm(rows, n, k, &mut y, n, false, View::rows(x, k), View::rows(&self.wt, n), 1.0);
+        mm_panels(rows, &mut y, n, false, View::rows(x, k), &self.wt, 1.0);
         if let Some(b) = &self.b {
             for r in y.chunks_exact_mut(n) {
                 r.iter_mut().zip(b).for_each(|(v, c)| *v += c);
@@ -198,7 +198,8 @@ impl FastNet {
         let dense = |name: &str, bias: bool| -> Result<Dense> {
             let x = t.get(&format!("{name}.weight")).ok_or_else(|| NetError::Input(format!("missing tensor `{name}.weight`")))?;
             let (n_out, n_in) = x.dims2()?;
-            Ok(Dense { wt: x.t()?.contiguous()?.flatten_all()?.to_vec1::<f32>()?, b: if bias { Some(get(&format!("{name}.bias"))?) } else { None }, n_in, n_out })
+            let wt = x.t()?.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+            Ok(Dense { wt: Panels::new(View::rows(&wt, n_out), n_in, n_out), b: if bias { Some(get(&format!("{name}.bias"))?) } else { None }, n_in, n_out })
         };
         let layers = (0..cfg.n_layers)
             .map(|i| {
