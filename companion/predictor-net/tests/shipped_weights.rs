@@ -4,6 +4,7 @@ use fafp_types::predictor::{Predictor, PredictorInput};
 use fafp_types::vehicle::UavState;
 use fafp_types::Vec3;
 use fafp_predictor_net::{load_default, synthetic};
+mod common;
 
 #[test]
 fn shipped_weights_load_and_predict_deterministically() {
@@ -58,16 +59,9 @@ fn unseen_vertical_offsets_do_not_blow_up_the_prediction() {
 fn fast_path_matches_the_candle_network_on_the_shipped_weights() {
     let p = load_default().expect("shipped weights");
     let cfg = p.meta().config.clone();
-    for (i, mut s) in synthetic::samples(6, 13, cfg.history, cfg.horizon, cfg.dt).into_iter().enumerate() {
+    let mut samples = synthetic::samples(6, 13, cfg.history, cfg.horizon, cfg.dt);
+    for (i, s) in samples.iter_mut().enumerate() {
         s.obstacles = (0..cfg.max_points).map(|j| Vec3::new((j % 16) as f32 - 8.0 + 0.1 * i as f32, (j / 16) as f32 - 8.0, 1.0)).collect();
-        let (canon, feats) = fafp_predictor_net::features::extract(&s.history, &s.obstacles, &s.uav_vel, &s.uav_acc, cfg.history, cfg.dt, cfg.max_points).unwrap();
-        let (fa, la) = p.forward_candle(&canon, &feats).unwrap();
-        let (fb, lb) = p.forward_fast(&canon, &feats);
-        for (x, y) in la.iter().zip(&lb) {
-            assert!((x - y).abs() < 1e-3, "logit {x} vs {y}");
-        }
-        for (x, y) in fa.iter().flatten().flatten().zip(fb.iter().flatten().flatten()) {
-            assert!((x - y).abs() < 1e-3 * (1.0 + x.abs()), "future {x} vs {y}");
-        }
     }
+    common::assert_fast_matches_candle(&p, &samples);
 }

@@ -35,15 +35,5 @@ fn a_few_steps_lower_the_loss() {
     assert!(f.is_finite());
     assert_eq!((f.hypotheses.len(), f.hypotheses[0].len()), (cfg.k, cfg.horizon));
     // The fast inference path computes what the candle network computes.
-    for s in &synthetic::samples(4, 11, cfg.history, cfg.horizon, cfg.dt) {
-        let (canon, feats) = fafp_predictor_net::features::extract(&s.history, &s.obstacles, &s.uav_vel, &s.uav_acc, cfg.history, cfg.dt, cfg.max_points).unwrap();
-        let (fa, la) = p.forward_candle(&canon, &feats).unwrap();
-        let (fb, lb) = p.forward_fast(&canon, &feats);
-        for (x, y) in la.iter().zip(&lb) {
-            assert!((x - y).abs() < 1e-3, "logit {x} vs {y}");
-        }
-        for (x, y) in fa.iter().flatten().flatten().zip(fb.iter().flatten().flatten()) {
-            assert!((x - y).abs() < 1e-3 * (1.0 + x.abs()), "future {x} vs {y}");
-        }
-    }
+    common::assert_fast_matches_candle(&p, &synthetic::samples(4, 11, cfg.history, cfg.horizon, cfg.dt));
 }
