@@ -107,7 +107,7 @@ fn ln_1p_unit(y: f32) -> f32 {
     let p = p * x - 1.666_805_8e-1;
     let p = p * x + 2.000_071_5e-1;
     let p = p * x - 2.499_999_4e-1;
-    let p = p * x + 3.333_333_1e-1;
+    let p = p * x + 3.333_333e-1;
     let r = p * x * x2 + e * -2.121_944_4e-4 - 0.5 * x2 + x + e * 0.693_359_4;
     // 1 + y rounded away part of y; ln(z)·y/(z − 1) puts it back to first order (z − 1 is exact).
     if y < 1e-4 { y - 0.5 * y * y } else { r * (y / (z - 1.0)) }
