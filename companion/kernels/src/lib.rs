@@ -64,16 +64,6 @@ impl Panels {
             }
         }
     }
-
-    /// Rows (the inner dimension).
-    pub fn k(&self) -> usize {
-        self.k
-    }
-
-    /// Columns.
-    pub fn n(&self) -> usize {
-        self.n
-    }
 }
 
 /// `dst[m, n] = (acc ? dst : 0) + Σ_p (beta · a[m, p]) · b[p, n]`, dst row-major with row stride `ldd`.

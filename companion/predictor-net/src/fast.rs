@@ -26,9 +26,14 @@ impl Dense {
 
     /// `rows` inputs (row-major, rows × n_in) → rows × n_out: one fixed-order matmul.
     fn rows(&self, x: &[f32], rows: usize) -> Vec<f32> {
-        let (k, n) = (self.n_in, self.n_out);
+        self.rows_strided(x, self.n_in, rows)
+    }
+
+    /// [`Self::rows`] on inputs whose rows start `ld` apart (the first n_in values of each are read).
+    fn rows_strided(&self, x: &[f32], ld: usize, rows: usize) -> Vec<f32> {
+        let n = self.n_out;
         let mut y = vec![0.0f32; rows * n];
-        mm_panels(rows, &mut y, n, false, View::rows(x, k), &self.wt, 1.0);
+        mm_panels(rows, &mut y, n, false, View::rows(x, ld), &self.wt, 1.0);
         if let Some(b) = &self.b {
             for r in y.chunks_exact_mut(n) {
                 r.iter_mut().zip(b).for_each(|(v, c)| *v += c);
@@ -244,8 +249,7 @@ impl FastNet {
         scan::conv_silu(l, di, kc, &xz, &m.conv_w, &m.conv_b, &mut u);
         let dbc = m.x_proj.rows(&u, l); // L × (r + 2n)
         let w = r + 2 * n;
-        let dr: Vec<f32> = (0..l).flat_map(|t| dbc[t * w..t * w + r].to_vec()).collect();
-        let mut delta = m.dt_proj.rows(&dr, l); // L × di
+        let mut delta = m.dt_proj.rows_strided(&dbc, w, l); // L × di, from the first r columns of dbc
         let (mut h, mut tmp, mut y) = (vec![0.0f32; di * n], vec![0.0f32; di * n], vec![0.0f32; l * di]);
         debug_assert!(m.a.len() == di * n && dbc.len() == l * w);
         scan::selective_scan(l, di, n, r, &mut delta, &u, &dbc, &xz, &m.a, &m.d_skip, &mut h, &mut tmp, &mut y);
