@@ -70,7 +70,7 @@ impl Sensor {
             SensingModel::AllRound => cloud,
             SensingModel::Lidar => {
                 let scan = lidar_scan(field, origin, yaw, &self.sensing, self.range);
-                let view = SensorView { origin: *origin, heading: yaw, half_fov: 0.5 * self.sensing.hfov_deg.to_radians(), range: self.range };
+                let view = SensorView { origin: *origin, heading: yaw, half_fov: 0.5 * self.sensing.hfov_deg.to_radians(), range: self.range, min_range: 0.0 };
                 self.scans.push_back((t, view, scan.iter().map(|p| [p.x, p.y, p.z]).collect()));
                 while self.scans.front().is_some_and(|(s, _, _)| t - s > self.sensing.memory_s + 1e-4) {
                     self.scans.pop_front();

@@ -139,7 +139,7 @@ mod tests {
     fn views_move_to_the_ego_frame_with_the_points() {
         // A frame turned 0.7 rad about a vehicle at (1, 2); a view from (3, −1) facing 0.3 rad.
         let frame = EgoFrame::new(Vec3::new(1.0, 2.0, 2.5), 0.7);
-        let world = SensorView { origin: Vec3::new(3.0, -1.0, 2.5), heading: 0.3, half_fov: 0.8, range: 8.0 };
+        let world = SensorView { origin: Vec3::new(3.0, -1.0, 2.5), heading: 0.3, half_fov: 0.8, range: 8.0, min_range: 0.0 };
         let obs = Observation { frame, history: vec![], obstacles: vec![], views: vec![], uav: UavState::default(), limits: Limits { max_speed: 4.0, max_accel: 5.0, z_min: -1.0, z_max: 3.0, altitude: 0.0 } };
         let ego = obs.with_views(&[world]).views[0];
         // Any point has the same depth in the view, measured in either frame.

@@ -306,7 +306,7 @@ mod tests {
         // A plan that steps sideways out of a narrow view ahead: smoothing alone straightens it
         // (moving points out to the side); with the unseen margin no point ends farther outside
         // the view than the plan put it.
-        let view = SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 10f32.to_radians(), range: 8.0 };
+        let view = SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 10f32.to_radians(), range: 8.0, min_range: 0.0 };
         let plan: Vec<Vec3> = (1..=64).map(|k| Vec3::new(0.3 * k as f32, if k % 2 == 0 { 0.6 } else { -0.6 } * (k as f32 / 64.0), 0.0)).collect();
         let smooth_cfg = SmoothConfig { iterations: 200, max_shift: 0.8, ..Default::default() };
         let v0 = Vec3::new(0.0, 1.5, 0.0);

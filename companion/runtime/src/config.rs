@@ -323,6 +323,11 @@ pub struct InputsCfg {
     /// The lidar's range (m): how far each view reaches.
     #[serde(default = "d_lidar_range")]
     pub lidar_range_m: f32,
+    /// The lidar's vertical field of view (deg, centred on the horizon): a view taken at another
+    /// height than the vehicle's covers its height only from |Δz| / tan(half of it) out
+    /// (`InputStore::recent_views`). 0 = unknown: every view counts from its origin.
+    #[serde(default = "d_lidar_vfov")]
+    pub lidar_vfov_deg: f32,
     /// Points seen within `obstacle_memory_radius_m` (horizontally) of where the vehicle is now are
     /// also given to the planner for this long after they were last seen (s), beyond
     /// `point_buffer_s`: a forward lidar no longer sees the trunk beside a vehicle that turned away.
@@ -374,6 +379,10 @@ pub struct SetpointCfg {
     /// `setpoint::JerkLimiter`, PX4's MPC_JERK_MAX is 8); 0 = unlimited.
     #[serde(default = "d_max_jerk")]
     pub max_jerk: f32,
+    /// Send the plan's mean acceleration over this window centred on the setpoint's time (s,
+    /// `TimedPlan::mean_acceleration`) instead of its own step-to-step second difference; 0 = its own.
+    #[serde(default = "d_accel_window")]
+    pub accel_window_s: f64,
     /// Stream the plan this far ahead of now (s, 0–0.5): a vehicle that lags its setpoints by about
     /// this much (PX4's response and pipeline, `sitl_harness calibrate` → lag) then flies the plan on
     /// time instead of behind it. 0 = the plan at now.
@@ -453,6 +462,13 @@ pub struct CollisionPreventionCfg {
     /// PX4's velocity-loop gain (m/s² per m/s; MPC_XY_VEL_P_ACC) for the tracked path.
     #[serde(default = "d_cp_velocity_gain")]
     pub velocity_gain: f32,
+    /// Where an obstacle stops binding, what collision prevention took off the position setpoint
+    /// comes back at most this fast (m/s) and what it took off the velocity setpoint at most this
+    /// fast (m/s²) instead of in one step (`cp_release`). 0 = at once.
+    #[serde(default = "d_cp_release_speed")]
+    pub release_speed_mps: f32,
+    #[serde(default = "d_cp_release_accel")]
+    pub release_accel_mps2: f32,
 }
 
 /// The path ahead that passing by checks for obstacles near it.
@@ -578,6 +594,7 @@ fn d_smooth_iterations() -> usize { FlightShaping::default().smooth_iterations }
 fn d_yaw_mode() -> YawMode { YawMode::Travel }
 fn d_lead() -> f64 { 0.1 }
 fn d_max_jerk() -> f32 { 0.0 }
+fn d_accel_window() -> f64 { 0.0 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { FlightShaping::default().smooth_max_shift_m }
@@ -607,11 +624,14 @@ fn d_cp_drift_per_s() -> f32 { 0.0 }
 fn d_cp_drift_max() -> f32 { 0.0 }
 fn d_cp_pass_by_margin() -> f32 { 0.25 }
 fn d_cp_velocity_gain() -> f32 { 1.8 }
+fn d_cp_release_speed() -> f32 { 0.0 }
+fn d_cp_release_accel() -> f32 { 0.0 }
 fn d_target_stale() -> f64 { 1.0 }
 fn d_lidar_stale() -> f64 { 0.5 }
 fn d_point_buffer() -> f64 { 3.0 }
 fn d_lidar_hfov() -> f32 { 90.0 }
 fn d_lidar_range() -> f32 { 8.0 }
+fn d_lidar_vfov() -> f32 { 30.0 }
 fn d_memory_s() -> f64 { 30.0 }
 fn d_memory_radius() -> f32 { 3.0 }
 fn d_memory_voxel() -> f32 { 0.1 }
@@ -775,6 +795,9 @@ impl CompanionConfig {
         if !(0.0..=0.5).contains(&self.setpoint.lead_s) {
             return Err(field_err("setpoint.lead_s", "must be in [0, 0.5] s"));
         }
+        if !(0.0..=2.0).contains(&self.setpoint.accel_window_s) {
+            return Err(field_err("setpoint.accel_window_s", "must be in [0, 2] s (0 = the plan's own acceleration)"));
+        }
         if !(0.0..=1000.0).contains(&self.setpoint.max_jerk) {
             return Err(field_err("setpoint.max_jerk", "must be in [0, 1000] m/s³ (0 = unlimited)"));
         }
@@ -802,6 +825,12 @@ impl CompanionConfig {
         if !(0.0..=1.0).contains(&cp.drift_budget_max_m) {
             return Err(field_err("collision_prevention.drift_budget_max_m", "must be in [0, 1] m"));
         }
+        if !(0.0..=10.0).contains(&cp.release_speed_mps) {
+            return Err(field_err("collision_prevention.release_speed_mps", "must be in [0, 10] m/s (0 = release at once)"));
+        }
+        if !(0.0..=20.0).contains(&cp.release_accel_mps2) {
+            return Err(field_err("collision_prevention.release_accel_mps2", "must be in [0, 20] m/s² (0 = release at once)"));
+        }
         if !(0.0..=2.0).contains(&cp.push_away_speed) {
             return Err(field_err("collision_prevention.push_away_speed", "must be in [0, 2] m/s (0 = no push)"));
         }
@@ -813,6 +842,9 @@ impl CompanionConfig {
         pos("inputs.target_stale_s", self.inputs.target_stale_s)?;
         pos("inputs.lidar_stale_s", self.inputs.lidar_stale_s)?;
         pos("inputs.point_buffer_s", self.inputs.point_buffer_s)?;
+        if !(0.0..=180.0).contains(&self.inputs.lidar_vfov_deg) {
+            return Err(field_err("inputs.lidar_vfov_deg", "must be in [0, 180] deg (0 = unknown)"));
+        }
         if !(0.0..=360.0).contains(&self.inputs.lidar_hfov_deg) {
             return Err(field_err("inputs.lidar_hfov_deg", "must be in [0, 360] deg (0 = unknown)"));
         }
@@ -882,6 +914,9 @@ mod tests {
             ("[mavlink]\nurl = \"tcp:1.2.3.4\"\n", "mavlink.url"),
             ("[zenoh]\nprefix = \"a/*\"\n", "zenoh.prefix"),
             ("[collision_prevention]\npush_away_speed = 3.0\n", "collision_prevention.push_away_speed"),
+            ("[collision_prevention]\nrelease_speed_mps = -1.0\n", "collision_prevention.release_speed_mps"),
+            ("[setpoint]\naccel_window_s = 3.0\n", "setpoint.accel_window_s"),
+            ("[collision_prevention]\nrelease_accel_mps2 = 30.0\n", "collision_prevention.release_accel_mps2"),
             ("[collision_prevention]\npass_by_margin_m = -0.1\n", "collision_prevention.pass_by_margin_m"),
             ("[flight]\naltitude = 9.0\n", "flight.altitude"),
             ("[flight]\naltitude_band = [3.0, 2.0]\n", "flight.altitude_band"),
@@ -893,6 +928,7 @@ mod tests {
             ("[collision_prevention]\nmemory_s = 0.0\n", "collision_prevention.memory_s"),
             ("[collision_prevention]\nsensor_hfov_deg = 400.0\n", "collision_prevention.sensor_hfov_deg"),
             ("[inputs]\nlidar_hfov_deg = -1.0\n", "inputs.lidar_hfov_deg"),
+            ("[inputs]\nlidar_vfov_deg = 200.0\n", "inputs.lidar_vfov_deg"),
             ("[inputs]\nlidar_range_m = 0.0\n", "inputs.lidar_range_m"),
             ("[inputs]\nobstacle_memory_s = -1.0\n", "inputs.obstacle_memory_s"),
             ("[inputs]\nobstacle_memory_radius_m = 0.0\n", "inputs.obstacle_memory_radius_m"),

@@ -272,16 +272,30 @@ impl InputStore {
     /// the field of view is unknown (0). A view from within [`SAME_VIEW_M`] and [`SAME_VIEW_DEG`] of a
     /// newer one is left out: a hovering vehicle's 30 scans of 3 s are then a few views, and leaving
     /// one out only shrinks seen space, never grows it.
-    pub fn recent_views(&self, now: f64) -> Vec<SensorView> {
+    ///
+    /// Used at `height` (the vehicle's, m), a view from another height starts where the lidar's
+    /// vertical field of view (`lidar_vfov_deg`) reaches it, |Δz| / tan(half of it) out, and one
+    /// that reaches it nowhere within range is left out: the scans of the climb show a trunk only
+    /// below the following altitude (v2 ID 8: the first plan flew into one that only they had
+    /// looked at).
+    pub fn recent_views(&self, now: f64, height: Option<f32>) -> Vec<SensorView> {
         if self.cfg.lidar_hfov_deg <= 0.0 {
             return vec![];
         }
         let (half_fov, range) = (0.5 * self.cfg.lidar_hfov_deg.to_radians(), self.cfg.lidar_range_m);
+        let tan_half_v = (0.5 * self.cfg.lidar_vfov_deg.to_radians()).tan();
         let mut kept: Vec<SensorView> = vec![];
         for (origin, heading) in self.scan_poses(now, self.cfg.point_buffer_s).into_iter().rev() {
+            let min_range = match height {
+                Some(z) if self.cfg.lidar_vfov_deg > 0.0 && z.is_finite() => (origin.z - z).abs() / tan_half_v,
+                _ => 0.0,
+            };
+            if !(min_range < range) {
+                continue;
+            }
             let same = |v: &SensorView| (v.origin - origin).norm() < SAME_VIEW_M && wrap_pi(v.heading - heading).abs() < SAME_VIEW_DEG.to_radians();
             if !kept.iter().any(same) {
-                kept.push(SensorView { origin, heading, half_fov, range });
+                kept.push(SensorView { origin, heading, half_fov, range, min_range });
             }
         }
         kept
@@ -388,7 +402,7 @@ mod tests {
         s.ingest_cloud(&encode_cloud(100.1, [0.05, 0.0, 2.5], yaw(1.0), &[]), 100.1);
         s.ingest_cloud(&encode_cloud(100.2, [0.05, 0.0, 2.5], yaw(10.0), &[]), 100.2);
         s.ingest_cloud(&encode_cloud(100.3, [0.55, 0.0, 2.5], yaw(10.0), &[]), 100.3);
-        let v = s.recent_views(100.3);
+        let v = s.recent_views(100.3, None);
         assert_eq!(v.len(), 3, "{v:?}");
         assert!((v[0].origin.x - 0.55).abs() < 1e-6, "the newest first");
         assert!((v[2].heading - 1f32.to_radians()).abs() < 1e-5, "the newer of the two near-identical views is kept");
@@ -396,7 +410,29 @@ mod tests {
         let mut s = store();
         s.ingest_cloud(&encode_cloud(100.0, [0.0, 0.0, 2.5], yaw(179.0), &[]), 100.0);
         s.ingest_cloud(&encode_cloud(100.1, [0.0, 0.0, 2.5], yaw(-179.0), &[]), 100.1);
-        assert_eq!(s.recent_views(100.1).len(), 1);
+        assert_eq!(s.recent_views(100.1, None).len(), 1);
+    }
+
+    #[test]
+    fn views_from_another_height_start_where_they_reach_it() {
+        let mut s = store();
+        let id = [1.0, 0.0, 0.0, 0.0];
+        // Scans of the climb at 0.5 m, then one at the following altitude.
+        s.ingest_cloud(&encode_cloud(100.0, [0.0, 0.0, 0.5], id, &[]), 100.0);
+        s.ingest_cloud(&encode_cloud(100.1, [0.0, 0.0, 2.2], id, &[]), 100.1);
+        s.ingest_cloud(&encode_cloud(100.2, [1.0, 0.0, 2.5], id, &[]), 100.2);
+        let v = s.recent_views(100.2, Some(2.5));
+        // ±15°: 0.3 m below reaches 2.5 m from 1.12 m out; 2 m below only from 7.46 m.
+        assert_eq!(v.len(), 3, "{v:?}");
+        assert_eq!(v[0].min_range, 0.0);
+        assert!((v[1].min_range - 0.3 / 15f32.to_radians().tan()).abs() < 1e-3, "{v:?}");
+        assert!((v[2].min_range - 2.0 / 15f32.to_radians().tan()).abs() < 1e-3, "{v:?}");
+        // From 2.5 m below, nowhere within the 8 m range: left out.
+        assert_eq!(s.recent_views(100.2, Some(3.0)).len(), 2);
+        // Height unknown, or the vertical field of view: the whole sectors.
+        assert!(s.recent_views(100.2, None).iter().all(|v| v.min_range == 0.0));
+        s.cfg.lidar_vfov_deg = 0.0;
+        assert!(s.recent_views(100.2, Some(3.0)).iter().all(|v| v.min_range == 0.0));
     }
 
     #[test]

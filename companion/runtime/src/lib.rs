@@ -15,6 +15,7 @@
 //! | [`frames`] | scene ENU | PX4 local NED (and back) |
 //! | [`offboard`] | time, vehicle state, stop | phase, commands, desired setpoint kind |
 //! | [`collision_prevention`] | a setpoint, the measured state, nearby points | the setpoint with approach speed limited |
+//! | [`cp_release`] | the last correction of collision prevention | what of it the next setpoint still carries |
 //! | [`setpoint`] | a setpoint | the clamped (total, finite) setpoint |
 //! | [`timed_plan`] | a plan and a time | position / velocity / acceleration at that time |
 //! | [`log_summary`] | an MCAP file | per-channel counts, rates, gaps |
@@ -23,6 +24,7 @@
 pub mod clock;
 pub mod codec;
 pub mod collision_prevention;
+pub mod cp_release;
 pub mod config;
 pub mod error;
 pub mod frames;

@@ -198,7 +198,7 @@ pub fn run(shared: Arc<Shared>, mut p: Planning, sink: PlanSink) {
         let Some((position, velocity, vyaw)) = lock(&shared.vehicle).enu(&shared.frames) else { continue };
         let (history, points, views) = {
             let inp = lock(&shared.inputs);
-            (inp.history(trail_samples, r.dt), inp.planner_points(now, &position), inp.recent_views(now))
+            (inp.history(trail_samples, r.dt), inp.planner_points(now, &position), inp.recent_views(now, Some(position.z)))
         };
         let Some(history) = history else { continue };
         let acceleration = lock(&shared.report).last_setpoint.map(|s| s.acceleration).unwrap_or_else(Vec3::zeros);

@@ -202,7 +202,7 @@ pub fn replay(cfg: &CompanionConfig, mut planning: Planning, bytes: &[u8]) -> Re
                     yaw = y;
                 }
                 let points = inputs.planner_points(now, &position);
-                let views = inputs.recent_views(now);
+                let views = inputs.recent_views(now, Some(position.z));
                 let planned = plan.as_ref().and_then(|pl| pl.sample(now)).map(|s| UavState { position: s.position, velocity: s.velocity, acceleration: s.acceleration });
                 let measured = UavState { position, velocity, acceleration };
                 let start = planning_loop::start_state(measured, planned, planning.replan_from_plan_within_m);
@@ -292,7 +292,7 @@ mod tests {
                 let history = inputs.history(p.history_samples(), 0.2).unwrap();
                 let points = inputs.recent_points(now);
                 let measured = UavState { position: Vec3::new(0.0, 0.0, 2.5), ..Default::default() };
-                let views = inputs.recent_views(now);
+                let views = inputs.recent_views(now, Some(2.5));
                 let input = ReplanInput { history: &history, points: &points, views: &views, measured, yaw: 0.0, planned: None, replan_index: replans };
                 replans += 1;
                 let pts = planning_loop::replan(&mut p, &input).result.unwrap();

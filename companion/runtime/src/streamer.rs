@@ -4,6 +4,7 @@
 use crate::codec::track::TrackObs;
 use crate::collision_prevention::{self as cp, CpReport};
 use crate::config::{CompanionConfig, SetpointCfg, YawMode};
+use crate::cp_release::CpRelease;
 use crate::frames::vec_enu_to_ned;
 use crate::inputs::Staleness;
 use crate::mavlink_link::{self, Link};
@@ -11,7 +12,7 @@ use crate::mcap_log::Topic;
 use crate::offboard::{Desired, Offboard, Phase};
 use crate::setpoint::{clamp, yaw_toward, Clamp, JerkLimiter, Setpoint, Source};
 use crate::shared::{lock, Shared};
-use crate::timed_plan::TimedPlan;
+use crate::timed_plan::{PlanSample, TimedPlan};
 use fafp_types::protocol::ReplanSetup;
 use fafp_types::Vec3;
 use std::sync::atomic::Ordering;
@@ -32,6 +33,9 @@ pub struct Selector {
     lead: f64,
     /// Facing the direction of travel now (else the target).
     facing_travel: bool,
+    /// Send the plan's mean acceleration over this centred window (s; 0 = its own second
+    /// difference): see `SetpointCfg::accel_window_s`.
+    accel_window: f64,
 }
 
 /// Travel yaw's hysteresis: how far the plan must move within the look-ahead to face its direction
@@ -41,13 +45,20 @@ pub const TRAVEL_LEAVE_M: f32 = 0.25;
 
 impl Selector {
     pub fn new(initial_yaw: f32) -> Self {
-        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0, facing_travel: false }
+        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0, facing_travel: false, accel_window: 0.0 }
     }
 
     /// Stream the plan `lead_s` ahead of now, so that a vehicle that responds that much late flies the
     /// plan at its own time (`SetpointCfg::lead_s`). A plan is never sampled past its end.
     pub fn leading(mut self, lead_s: f64) -> Self {
         self.lead = lead_s.max(0.0);
+        self
+    }
+
+    /// Send the plan's mean acceleration over a centred `window_s` instead of its own
+    /// (`TimedPlan::mean_acceleration`; 0 = its own).
+    pub fn averaging_acceleration(mut self, window_s: f64) -> Self {
+        self.accel_window = window_s.max(0.0);
         self
     }
 
@@ -89,7 +100,12 @@ impl Selector {
                 (Some(sp), None)
             }
             Desired::Follow => {
-                let sample = plan.and_then(|pl| pl.sample(now).and_then(|_| pl.sample((now + self.lead).min(pl.end_time()))).map(|s| (pl.t0, s)));
+                let sample = plan.and_then(|pl| {
+                    let at = (now + self.lead).min(pl.end_time());
+                    let s = pl.sample(now).and_then(|_| pl.sample(at))?;
+                    let acceleration = pl.mean_acceleration(at, self.accel_window).unwrap_or(s.acceleration);
+                    Some((pl.t0, PlanSample { acceleration, ..s }))
+                });
                 let reason = match (stale, plan, sample) {
                     (Some(s), _, _) => Some(s.as_str()),
                     (None, None, _) => Some("no_plan"),
@@ -174,8 +190,10 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
         YawMode::Travel => Selector::new(0.0).facing_travel(cfg.setpoint.yaw_lookahead_s),
         YawMode::Target => Selector::new(0.0),
     }
-    .leading(cfg.setpoint.lead_s);
+    .leading(cfg.setpoint.lead_s)
+    .averaging_acceleration(cfg.setpoint.accel_window_s);
     let mut jerk = JerkLimiter::default();
+    let mut release = CpRelease::default();
     let mut next_hb = 0.0f64;
     let mut deadline = Instant::now();
     loop {
@@ -221,6 +239,10 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                 // Collision prevention first, so the clamp bounds what it adds.
                 let sp = match measured {
                     Some((p, v, _)) if cpc.enabled => {
+                        // On the plan's setpoint plus what is left of its last correction.
+                        let plan_pv = (sp.position, sp.velocity);
+                        let (dp, dv) = release.carried(plan_pv, period.as_secs_f32(), cpc.release_speed_mps, cpc.release_accel_mps2);
+                        let sp = Setpoint { position: sp.position + dp, velocity: sp.velocity + dv, ..sp };
                         // The scan poses only when the unseen-space limit reads them (off by default).
                         let (near, scans) = {
                             let inp = lock(&shared.inputs);
@@ -238,14 +260,19 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                         let ahead = ahead.as_deref().map(|samples| cp::PlanAhead { dt: PATH_STEP_S as f32, samples });
                         let ((position, velocity, acceleration), r) = cp::filter_along(&cp_params, p, v, (sp.position, sp.velocity, sp.acceleration), &near, scans.as_deref(), ahead.as_ref());
                         cpr = r;
+                        release.record(plan_pv, (position, velocity));
                         Setpoint { position, velocity, acceleration, ..sp }
                     }
-                    _ => sp,
+                    _ => {
+                        release.reset();
+                        sp
+                    }
                 };
                 let (out, what) = clamp(sp, &limits, position.unwrap_or(sp.position), sp.yaw);
                 clamped = what != Default::default();
                 out
             } else {
+                release.reset();
                 sp
             }
         });

@@ -43,6 +43,24 @@ impl TimedPlan {
         Some(PlanSample { position, velocity, acceleration })
     }
 
+    /// The plan's mean acceleration over the `window` s centred on `t` (clipped to the plan):
+    /// the change of its velocity across the window over the window. The plan's own acceleration is
+    /// its second difference, constant over each 0.2 s step, and on a slow, repaired plan it flips
+    /// by several m/s² from step to step; a flight controller flies each flip as a tilt. The plan is
+    /// known ahead, so the centred mean does not lag a sustained acceleration as a causal filter
+    /// would. `None` for a window ≤ 0 or a plan that has run out.
+    pub fn mean_acceleration(&self, t: f64, window: f64) -> Option<Vec3> {
+        if !(window > 0.0) {
+            return None;
+        }
+        let (a, b) = ((t - 0.5 * window).max(self.t0), (t + 0.5 * window).min(self.end_time()));
+        if !(b - a > 1e-6) {
+            return None;
+        }
+        let (va, vb) = (self.sample(a)?.velocity, self.sample(b)?.velocity);
+        Some((vb - va) / (b - a) as f32)
+    }
+
     /// The plan every `dt` s from `from` on, `horizon` s long: (position, velocity, acceleration),
     /// held at the last waypoint (at rest) once the plan has run out; empty for an empty plan.
     pub fn ahead(&self, from: f64, horizon: f64, dt: f64) -> Vec<(Vec3, Vec3, Vec3)> {
@@ -94,6 +112,27 @@ mod tests {
             assert!((s.acceleration.x - a).abs() < 1e-3, "{t}: {:?}", s.acceleration);
             assert!((s.velocity.x - a * t as f32).abs() < 1e-3, "{t}: {:?}", s.velocity);
         }
+    }
+
+    #[test]
+    fn mean_acceleration_cancels_step_to_step_flips_and_keeps_a_sustained_one() {
+        // Hovering with a zig-zag of ±0.04 m: second differences of ±4 m/s² every step.
+        let zig = TimedPlan { seq: 0, t0: 0.0, dt: 0.2, points: (0..20).map(|k| Vec3::new(if k % 2 == 0 { 0.0 } else { 0.04 }, 0.0, 2.5)).collect(), latency_s: 0.0 };
+        let own = zig.sample(1.0).unwrap().acceleration;
+        assert!(own.x.abs() > 1.9, "the plan's own: {own:?}");
+        for t in [0.9, 1.0, 1.1, 1.37] {
+            let m = zig.mean_acceleration(t, 0.4).unwrap();
+            assert!(m.norm() < 1e-4, "{t}: {m:?}");
+        }
+        // A sustained 1.5 m/s² passes unchanged, and without lag.
+        let a = 1.5f32;
+        let acc = TimedPlan { seq: 0, t0: 0.0, dt: 0.2, points: (0..20).map(|k| Vec3::new(0.5 * a * (0.2 * k as f32).powi(2), 0.0, 0.0)).collect(), latency_s: 0.0 };
+        assert!((acc.mean_acceleration(1.3, 0.4).unwrap().x - a).abs() < 1e-3);
+        assert!(acc.mean_acceleration(1.3, 0.0).is_none(), "off");
+        assert!(acc.mean_acceleration(acc.end_time() + 1.0, 0.4).is_none(), "ran out");
+        // Clipped to the plan near its ends.
+        assert!(acc.mean_acceleration(0.0, 0.4).unwrap().x.is_finite());
+        assert!(acc.mean_acceleration(acc.end_time(), 0.4).unwrap().x.is_finite());
     }
 
     #[test]

@@ -19,6 +19,10 @@ pub struct SensorView {
     pub half_fov: f32,
     /// Range (m).
     pub range: f32,
+    /// Nearer than this (m, horizontally) the view did not cover the height it is used at: a scan
+    /// from another height sees that height only where its vertical field of view reaches it
+    /// (`|Δz| / tan(half the vertical FOV)`). 0 = the whole sector.
+    pub min_range: f32,
 }
 
 /// What a planner sees at one replan. All vectors in the ego frame.

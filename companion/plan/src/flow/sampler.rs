@@ -507,7 +507,7 @@ mod tests {
     fn ours_keeps_the_prefix_inside_the_views_it_is_given() {
         // The network sidesteps to the left, out of a 90° view facing +x; no obstacle anywhere.
         let mut left = Fixed { path: |i| Vec3::new(0.0, 0.5 * (i + 1) as f32, 0.0), std: Vec3::new(0.1, 0.1, 0.05) };
-        let view = [SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0 }];
+        let view = [SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0, min_range: 0.0 }];
         let cfg = SamplerConfig { safety: Safety::Embedded(RsepssConfig::ours()), ..SamplerConfig::default() };
         let none = NoObstacles;
         let space = SeenSpace::new(&none, &view, Vec3::zeros(), 0.0, 0.0);

@@ -26,9 +26,9 @@ pub struct SeenSpace<'a> {
     offset: f32,
 }
 
-/// Closest point to `q` on the segment from `o` along unit `e` for `len` (horizontal).
-fn on_edge(q: [f32; 2], o: [f32; 2], e: [f32; 2], len: f32) -> [f32; 2] {
-    let t = ((q[0] - o[0]) * e[0] + (q[1] - o[1]) * e[1]).clamp(0.0, len);
+/// Closest point to `q` on the segment from `o` along unit `e` between `from` and `len` (horizontal).
+fn on_edge(q: [f32; 2], o: [f32; 2], e: [f32; 2], from: f32, len: f32) -> [f32; 2] {
+    let t = ((q[0] - o[0]) * e[0] + (q[1] - o[1]) * e[1]).clamp(from.min(len), len);
     [o[0] + e[0] * t, o[1] + e[1] * t]
 }
 
@@ -53,6 +53,7 @@ struct Sector {
     heading: f32,
     half_fov: f32,
     range: f32,
+    min_range: f32,
     axis: [f32; 2],
     /// Unit directions of the edges at heading ± half_fov.
     left: [f32; 2],
@@ -66,6 +67,7 @@ impl Sector {
             heading: v.heading,
             half_fov: v.half_fov,
             range: v.range,
+            min_range: v.min_range.max(0.0),
             axis: direction(v.heading),
             left: direction(v.heading + v.half_fov),
             right: direction(v.heading - v.half_fov),
@@ -83,15 +85,20 @@ impl Sector {
         }
         let theta = ((q[1] - o[1]).atan2(q[0] - o[0]) - self.heading + PI).rem_euclid(2.0 * PI) - PI;
         let within_angle = r < 1e-6 || theta.abs() <= self.half_fov;
-        let (cl, cr) = (on_edge(q, o, self.left, self.range), on_edge(q, o, self.right, self.range));
+        let (cl, cr) = (on_edge(q, o, self.left, self.min_range, self.range), on_edge(q, o, self.right, self.min_range, self.range));
         let c = if dist(q, cl) <= dist(q, cr) { cl } else { cr };
-        if within_angle && r <= self.range {
-            // Inside: the nearest of the two edges and the arc; depth grows away from it.
+        if within_angle && r < self.min_range {
+            // Inside the sector but nearer than the view reached at this height: outside by the
+            // distance to the near arc, growing away from the origin.
+            (r - self.min_range, [-inward[0], -inward[1]])
+        } else if within_angle && r <= self.range {
+            // Inside: the nearest of the two edges and the arc(s); depth grows away from it.
             let d_edge = dist(q, c);
-            if self.range - r < d_edge {
-                (self.range - r, inward)
+            let far = if self.range - r < d_edge { (self.range - r, inward) } else { (d_edge, unit(c, q, axis)) };
+            if self.min_range > 0.0 && r - self.min_range < far.0 {
+                (r - self.min_range, [-inward[0], -inward[1]])
             } else {
-                (d_edge, unit(c, q, axis))
+                far
             }
         } else if within_angle {
             (self.range - r, inward)
@@ -150,7 +157,7 @@ mod tests {
     use crate::safety::clearance::Points;
 
     fn ahead() -> SensorView {
-        SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0 }
+        SensorView { origin: Vec3::zeros(), heading: 0.0, half_fov: 45f32.to_radians(), range: 8.0, min_range: 0.0 }
     }
 
     #[test]
@@ -172,6 +179,23 @@ mod tests {
         // An all-round view is a disc.
         let all = SensorView { half_fov: PI, ..v };
         assert!((view_depth([-3.0, 0.0], &all).0 - 5.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn a_view_from_another_height_starts_where_it_reaches_this_one() {
+        let v = SensorView { min_range: 2.0, ..ahead() };
+        // Nearer than 2 m on the axis: outside by the distance to the near arc, growing outward.
+        let (d, u) = view_depth([1.5, 0.0], &v);
+        assert!((d + 0.5).abs() < 1e-5 && u[0] > 0.99, "{d} {u:?}");
+        let (d, u) = view_depth([2.3, 0.0], &v);
+        assert!((d - 0.3).abs() < 1e-5 && u[0] > 0.99, "just beyond it: {d} {u:?}");
+        // Farther out the sector is as without it.
+        assert_eq!(view_depth([5.0, 0.5], &v), view_depth([5.0, 0.5], &ahead()));
+        // Outside the angle far from the apex the edges bind as before; near it, the edges begin at 2 m.
+        assert_eq!(view_depth([3.0, 4.0], &v), view_depth([3.0, 4.0], &ahead()));
+        let (d, _) = view_depth([0.0, 0.5], &v);
+        let edge_start = [2.0 * 45f32.to_radians().cos(), 2.0 * 45f32.to_radians().sin()];
+        assert!((d + (0.0f32 - edge_start[0]).hypot(0.5 - edge_start[1])).abs() < 1e-5, "{d}");
     }
 
     #[test]
