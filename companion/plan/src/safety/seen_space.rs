@@ -79,27 +79,23 @@ impl Sector {
         let (o, axis) = (self.o, self.axis);
         let r = dist(q, o);
         let inward = unit(q, o, axis);
+        // Nearer than the view reached at this height: the near arc, depth growing away from the origin.
+        let near_arc = |far: (f32, [f32; 2])| {
+            let near = (r - self.min_range, [-inward[0], -inward[1]]);
+            if self.min_range > 0.0 && near.0 < far.0 { near } else { far }
+        };
         // All-round: 0.5 · 360° in radians may round a hair below π.
         if self.half_fov >= PI - 1e-4 {
-            return (self.range - r, inward);
+            return near_arc((self.range - r, inward));
         }
         let theta = ((q[1] - o[1]).atan2(q[0] - o[0]) - self.heading + PI).rem_euclid(2.0 * PI) - PI;
         let within_angle = r < 1e-6 || theta.abs() <= self.half_fov;
         let (cl, cr) = (on_edge(q, o, self.left, self.min_range, self.range), on_edge(q, o, self.right, self.min_range, self.range));
         let c = if dist(q, cl) <= dist(q, cr) { cl } else { cr };
-        if within_angle && r < self.min_range {
-            // Inside the sector but nearer than the view reached at this height: outside by the
-            // distance to the near arc, growing away from the origin.
-            (r - self.min_range, [-inward[0], -inward[1]])
-        } else if within_angle && r <= self.range {
-            // Inside: the nearest of the two edges and the arc(s); depth grows away from it.
+        if within_angle && r <= self.range {
+            // Inside the angle: the nearest of the two edges and the arcs; depth grows away from it.
             let d_edge = dist(q, c);
-            let far = if self.range - r < d_edge { (self.range - r, inward) } else { (d_edge, unit(c, q, axis)) };
-            if self.min_range > 0.0 && r - self.min_range < far.0 {
-                (r - self.min_range, [-inward[0], -inward[1]])
-            } else {
-                far
-            }
+            near_arc(if self.range - r < d_edge { (self.range - r, inward) } else { (d_edge, unit(c, q, axis)) })
         } else if within_angle {
             (self.range - r, inward)
         } else {
@@ -189,6 +185,9 @@ mod tests {
         assert!((d + 0.5).abs() < 1e-5 && u[0] > 0.99, "{d} {u:?}");
         let (d, u) = view_depth([2.3, 0.0], &v);
         assert!((d - 0.3).abs() < 1e-5 && u[0] > 0.99, "just beyond it: {d} {u:?}");
+        // An all-round view from another height is an annulus.
+        let ring = SensorView { half_fov: PI, ..v };
+        assert!((view_depth([-1.0, 0.0], &ring).0 + 1.0).abs() < 1e-5);
         // Farther out the sector is as without it.
         assert_eq!(view_depth([5.0, 0.5], &v), view_depth([5.0, 0.5], &ahead()));
         // Outside the angle far from the apex the edges bind as before; near it, the edges begin at 2 m.
