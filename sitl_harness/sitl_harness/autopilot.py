@@ -96,7 +96,7 @@ class Autopilot:
         self._state = self.fdm.state()
         self._estimator = EstimatorError(self.params.estimator, seed) if self.params.estimator.enabled else None
         self._est = self._estimate()
-        self._snapshot = None
+        self._snapshot = self._true_snapshot = None
         self._refused_last = -math.inf
         self._stop = threading.Event()
         self._thread = None
@@ -130,8 +130,20 @@ class Autopilot:
 
     # ---- harness access -----------------------------------------------------------------------
     def snapshot(self) -> Truth:
+        """The latest state as the vehicle reports it (PX4's estimate; the truth without the
+        estimator model), as ExternalVehicle.snapshot is for real PX4."""
         with self._lock:
             return self._snapshot
+
+    @property
+    def estimator_level(self) -> int | None:
+        """Which of EstimatorParams.levels this flight drew (0 = the larger error), None without the model."""
+        return None if self._estimator is None else self._estimator.level_index
+
+    def true_snapshot(self) -> Truth:
+        """The latest true state (what drain_truth records)."""
+        with self._lock:
+            return self._true_snapshot
 
     def drain_truth(self) -> list[Truth]:
         with self._lock:
@@ -206,11 +218,13 @@ class Autopilot:
         return self._state if self._estimator is None else self._estimator.estimate(self._state)
 
     def _record(self, stamp: float) -> None:
-        s = self._state
-        truth = Truth(stamp, s.t, s.pos.copy(), s.vel.copy(), s.quat, s.euler.copy(), self.cmd.armed,
-                      custom_mode(self.cmd.nav), self.cmd.landed)
+        def snap(s):
+            return Truth(stamp, s.t, s.pos.copy(), s.vel.copy(), s.quat, s.euler.copy(), self.cmd.armed,
+                         custom_mode(self.cmd.nav), self.cmd.landed)
+        truth = snap(self._state)
         with self._lock:
-            self._snapshot = truth
+            self._true_snapshot = truth
+            self._snapshot = truth if self._estimator is None else snap(self._est)
             self._truth.append(truth)
         if self.record is not None:
             self.record.on_state(stamp, self.cmd.armed, self.cmd.nav.name == "OFFBOARD")

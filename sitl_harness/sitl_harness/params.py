@@ -109,16 +109,33 @@ class CommanderParams:
 
 
 @dataclass(frozen=True)
+class EstimatorLevel:
+    """One of the two levels of EKF2 error that real PX4 SIH flights fall into (docs/results/px4_estimator_error,
+    section "v2 flights"), NED order. Horizontal numbers are the same on both axes (per-axis fits differ by
+    the scenes' main direction of travel, which another scene does not share)."""
+
+    share: float                 # fraction of flights at this level
+    bias_mean_ned: tuple         # m, the per-flight bias's mean
+    wander_std_ned: tuple        # m, position wander (Gauss-Markov std)
+    vel_std_ned: tuple           # m/s, velocity-estimate error (Gauss-Markov std)
+
+
+@dataclass(frozen=True)
 class EstimatorParams:
-    """The position error of PX4's EKF2 (estimator.py): off by default (the emulator flies the true
-    state); `sitl_harness run --estimator-error` turns it on. Fitted to 40 real PX4 v1.16 SIH flights
-    (docs/results/px4_estimator_error), NED order."""
+    """PX4 EKF2's estimate error (estimator.py): off by default (the emulator flies the true state);
+    `sitl_harness run --estimator-error` turns it on. Fitted to 120 real PX4 v1.16 SIH flights of the v2
+    FCITL missions (docs/results/px4_estimator_error, `scripts/px4_estimator_error.py --levels`). Per
+    flight one level is drawn: 64 of the 120 flights had the larger error, and 17 of them touched an
+    obstacle, against 4 of the other 56."""
 
     enabled: bool = False
-    bias_mean_ned: tuple = (0.078, -0.058, 0.105)   # m, the same in every flight
-    bias_std_ned: tuple = (0.024, 0.033, 0.038)     # m, flight to flight
-    wander_std_ned: tuple = (0.116, 0.086, 0.20)    # m, Gauss–Markov std
-    wander_tau_s: tuple = (2.0, 2.2, 3.5)           # s, its correlation time
+    levels: tuple = (
+        EstimatorLevel(0.53, (-0.230, 0.058, -0.17), (0.158, 0.158, 0.17), (0.27, 0.27, 0.13)),
+        EstimatorLevel(0.47, (0.030, 0.000, -0.17), (0.110, 0.110, 0.17), (0.20, 0.20, 0.13)),
+    )
+    bias_std_ned: tuple = (0.13, 0.14, 0.34)         # m, flight to flight
+    wander_tau_s: tuple = (2.4, 2.4, 3.5)            # s, the position wander's correlation time
+    vel_tau_s: tuple = (2.4, 2.4, 2.4)               # s, the velocity error's correlation time
 
 
 @dataclass(frozen=True)

@@ -263,7 +263,8 @@ class Runner:
                            yaw_ned=yaw_enu_to_ned(scene.uav_start_yaw), signing_key=key,
                            seed=cfg.seed * 1_000_003 + scene.episode)
             self.event("autopilot_started", port=ap.port, remote=cfg.mavlink_port, signing=key is not None,
-                       estimator_error=fitted_summary(params.estimator) if cfg.estimator_error else None)
+                       estimator_error=fitted_summary(params.estimator) if cfg.estimator_error else None,
+                       estimator_level=ap.estimator_level)
             return ap.start()
         if cfg.estimator_error:
             raise RunError("--estimator-error applies to the internal autopilot only (real PX4 has its own estimator)")
@@ -308,7 +309,8 @@ class Runner:
 
     def _pose(self, vehicle):
         """Where the sensors are: the true pose, plus the offset of the vehicle's estimate from it when
-        the vehicle has both (real PX4 with SIH ground truth); else the one state it reports."""
+        the vehicle has both (real PX4 with SIH ground truth; the emulator, whose offset is zero without
+        its estimator model); else the one state it reports."""
         snap = vehicle.snapshot()
         if snap is None:
             return None

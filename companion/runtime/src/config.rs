@@ -388,6 +388,19 @@ pub struct SetpointCfg {
     /// time instead of behind it. 0 = the plan at now.
     #[serde(default = "d_lead")]
     pub lead_s: f64,
+    /// Integral gain (1/s) of the correction of the autopilot's steady offset from its setpoints
+    /// ([`crate::offset_correction`]): the sent position is shifted by the integral of (plan − reported
+    /// position). 0 = off.
+    #[serde(default = "d_offset_gain")]
+    pub offset_correction_per_s: f32,
+    /// Proportional gain (dimensionless) of that correction: the sent position is also shifted by
+    /// this times (plan − reported position), which stiffens PX4's position loop to
+    /// MPC_XY_P·(1 + this). 0 = off.
+    #[serde(default = "d_offset_gain")]
+    pub offset_correction_p: f32,
+    /// Bound of that shift (m).
+    #[serde(default = "d_offset_max")]
+    pub offset_correction_max_m: f32,
 }
 
 /// Collision prevention on the measured state at the setpoint rate ([`crate::collision_prevention`]):
@@ -595,6 +608,8 @@ fn d_yaw_mode() -> YawMode { YawMode::Travel }
 fn d_lead() -> f64 { 0.1 }
 fn d_max_jerk() -> f32 { 0.0 }
 fn d_accel_window() -> f64 { 0.0 }
+fn d_offset_gain() -> f32 { 0.0 }
+fn d_offset_max() -> f32 { 0.8 }
 fn d_drag_ff() -> f32 { 1.0 }
 fn d_yaw_lookahead() -> f64 { 1.0 }
 fn d_smooth_max_shift() -> f32 { FlightShaping::default().smooth_max_shift_m }
@@ -795,6 +810,15 @@ impl CompanionConfig {
         if !(0.0..=0.5).contains(&self.setpoint.lead_s) {
             return Err(field_err("setpoint.lead_s", "must be in [0, 0.5] s"));
         }
+        if !(0.0..=2.0).contains(&self.setpoint.offset_correction_per_s) {
+            return Err(field_err("setpoint.offset_correction_per_s", "must be in [0, 2] 1/s (0 = off)"));
+        }
+        if !(0.0..=1.5).contains(&self.setpoint.offset_correction_p) {
+            return Err(field_err("setpoint.offset_correction_p", "must be in [0, 1.5] (0 = off; PX4 allows MPC_XY_P up to 2)"));
+        }
+        if !(0.0..=2.0).contains(&self.setpoint.offset_correction_max_m) {
+            return Err(field_err("setpoint.offset_correction_max_m", "must be in [0, 2] m"));
+        }
         if !(0.0..=2.0).contains(&self.setpoint.accel_window_s) {
             return Err(field_err("setpoint.accel_window_s", "must be in [0, 2] s (0 = the plan's own acceleration)"));
         }
@@ -916,6 +940,9 @@ mod tests {
             ("[collision_prevention]\npush_away_speed = 3.0\n", "collision_prevention.push_away_speed"),
             ("[collision_prevention]\nrelease_speed_mps = -1.0\n", "collision_prevention.release_speed_mps"),
             ("[setpoint]\naccel_window_s = 3.0\n", "setpoint.accel_window_s"),
+            ("[setpoint]\noffset_correction_per_s = -0.5\n", "setpoint.offset_correction_per_s"),
+            ("[setpoint]\noffset_correction_max_m = 5.0\n", "setpoint.offset_correction_max_m"),
+            ("[setpoint]\noffset_correction_p = 3.0\n", "setpoint.offset_correction_p"),
             ("[collision_prevention]\nrelease_accel_mps2 = 30.0\n", "collision_prevention.release_accel_mps2"),
             ("[collision_prevention]\npass_by_margin_m = -0.1\n", "collision_prevention.pass_by_margin_m"),
             ("[flight]\naltitude = 9.0\n", "flight.altitude"),

@@ -36,6 +36,7 @@ pub mod mcap_log;
 pub mod monitor;
 pub mod obstacle_memory;
 pub mod offboard;
+pub mod offset_correction;
 pub mod planning_loop;
 pub mod replay;
 pub mod rt;

@@ -10,6 +10,7 @@ use crate::inputs::Staleness;
 use crate::mavlink_link::{self, Link};
 use crate::mcap_log::Topic;
 use crate::offboard::{Desired, Offboard, Phase};
+use crate::offset_correction::{self, OffsetCorrection};
 use crate::setpoint::{clamp, yaw_toward, Clamp, JerkLimiter, Setpoint, Source};
 use crate::shared::{lock, Shared};
 use crate::timed_plan::{PlanSample, TimedPlan};
@@ -194,6 +195,13 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
     .averaging_acceleration(cfg.setpoint.accel_window_s);
     let mut jerk = JerkLimiter::default();
     let mut release = CpRelease::default();
+    let mut offset = OffsetCorrection::default();
+    let offset_gains = offset_correction::Gains {
+        integral: cfg.setpoint.offset_correction_per_s,
+        proportional: cfg.setpoint.offset_correction_p,
+        max: cfg.setpoint.offset_correction_max_m,
+    };
+    let mut cp_was_active = false;
     let mut next_hb = 0.0f64;
     let mut deadline = Instant::now();
     loop {
@@ -232,6 +240,25 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                 other
             }
         };
+        // Where the vehicle should be now: the plan at now (the setpoint leads it by lead_s) or the hold.
+        let sp = sp.map(|s| {
+            let wanted = match s.source {
+                Source::Plan => plan.as_deref().and_then(|pl| pl.sample(now)).map(|x| x.position),
+                Source::Hold => Some(s.position),
+                Source::Takeoff => None,
+            };
+            match (wanted, position) {
+                (Some(w), Some(p)) => {
+                    // Not while collision prevention holds the vehicle off the plan on purpose.
+                    let shift = offset.update(w, p, period.as_secs_f32(), offset_gains, !cp_was_active);
+                    Setpoint { position: s.position + shift, ..s }
+                }
+                _ => {
+                    offset.reset();
+                    s
+                }
+            }
+        });
         let mut clamped = false;
         let mut cpr = CpReport::default();
         let sp = sp.map(|sp| {
@@ -276,11 +303,16 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
                 sp
             }
         });
+        cp_was_active = cpr.active;
         let sent = sp.map(|sp| sp.with_drag_feedforward(cfg.setpoint.drag_feedforward_per_s, limits.max_accel));
         if let (Some(sp), Some(sent)) = (&sp, &sent) {
             let msg = mavlink_link::setpoint(sent, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
             let _ = link.send(&msg);
-            shared.log.log_json(Topic::Setpoint, now, &setpoint_json(sp, sent, &cpr, now, &shared));
+            let mut j = setpoint_json(sp, sent, &cpr, now, &shared);
+            if offset_gains.integral > 0.0 || offset_gains.proportional > 0.0 {
+                j["offset_correction"] = serde_json::json!([offset.shift().x, offset.shift().y]);
+            }
+            shared.log.log_json(Topic::Setpoint, now, &j);
         }
         {
             let mut rep = lock(&shared.report);
