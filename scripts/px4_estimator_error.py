@@ -33,15 +33,25 @@ from sitl_harness.faults import read_mcap  # noqa: E402
 DRIFT_LAGS_S = (0.2, 0.5, 1, 2, 3, 5, 8, 10, 15)
 
 
-def run_error(run: Path):
-    """(lag s, bias ENU, wander std ENU, correlation time ENU, error every 0.1 s ENU) of one run, or
-    None without logs."""
+def load_run(run: Path):
+    """(SIH ground-truth samples, PX4 LOCAL_POSITION_NED samples, the companion's home ENU) of one run,
+    or None without its logs."""
     if not (run / "flight.mcap").exists() or not (run / "truth.mcap").exists():
         return None
     truth = [json.loads(d) for t, _, d in read_mcap(run / "truth.mcap") if t == "/truth/uav"]
     est = [json.loads(d) for t, _, d in read_mcap(run / "flight.mcap") if t == "/vehicle/local_position_ned"]
     first = (run / "companion.log").read_text().splitlines()[0]
     home = json.loads(first.split("home_enu ")[1].split(", log")[0])
+    return truth, est, home
+
+
+def run_error(run: Path):
+    """(lag s, bias ENU, wander std ENU, correlation time ENU, error every 0.1 s ENU) of one run, or
+    None without logs."""
+    loaded = load_run(run)
+    if loaded is None:
+        return None
+    truth, est, home = loaded
     ts = np.array([r["stamp"] for r in truth])
     tp = np.array([r["position"] for r in truth])
     es = np.array([e["stamp"] for e in est])
@@ -78,13 +88,11 @@ def correlation_time(x, dt=0.1):
 def run_levels(run: Path):
     """(early offset E/N, horizontal position wander std, velocity error std, their correlation times,
     touched) of one run, or None without logs. Horizontal axes pooled (RMS of E and N)."""
-    if not (run / "flight.mcap").exists() or not (run / "truth.mcap").exists() or not (run / "result.json").exists():
+    loaded = load_run(run) if (run / "result.json").exists() else None
+    if loaded is None:
         return None
-    truth = [json.loads(d) for t, _, d in read_mcap(run / "truth.mcap") if t == "/truth/uav"]
+    truth, est, home = loaded
     truth = [r for r in truth if r["position"][0] is not None]
-    est = [json.loads(d) for t, _, d in read_mcap(run / "flight.mcap") if t == "/vehicle/local_position_ned"]
-    first = (run / "companion.log").read_text().splitlines()[0]
-    home = json.loads(first.split("home_enu ")[1].split(", log")[0])
     ts = np.array([r["stamp"] for r in truth])
     tp, tv = np.array([r["position"] for r in truth]), np.array([r["velocity"] for r in truth])
     es = np.array([e["stamp"] for e in est])
