@@ -90,6 +90,7 @@ class Autopilot:
         self.params_table = _param_table(self.params)
         self._lock = threading.Lock()
         self._truth = deque(maxlen=200000)
+        self._estimates = deque(maxlen=200000)   # only with the estimator model
         self._setpoints = deque(maxlen=200000)
         self._truth_every = max(1, int(round(self.params.physics_rate_hz / truth_rate_hz)))
         self._pending: list[tuple[float, UdpLink, object]] = []   # delayed messages (sim time)
@@ -134,6 +135,15 @@ class Autopilot:
         estimator model), as ExternalVehicle.snapshot is for real PX4."""
         with self._lock:
             return self._snapshot
+
+    def drain_estimate(self) -> list[Truth]:
+        """The estimate the vehicle reported, where it differs from the truth (with the estimator model;
+        else nothing), as ExternalVehicle.drain_estimate: the metrics measure the reference RMSE in the
+        setpoints' own frame, as for real PX4."""
+        with self._lock:
+            out = list(self._estimates)
+            self._estimates.clear()
+        return out
 
     @property
     def estimator_level(self) -> int | None:
@@ -226,6 +236,8 @@ class Autopilot:
             self._true_snapshot = truth
             self._snapshot = truth if self._estimator is None else snap(self._est)
             self._truth.append(truth)
+            if self._estimator is not None:
+                self._estimates.append(self._snapshot)
         if self.record is not None:
             self.record.on_state(stamp, self.cmd.armed, self.cmd.nav.name == "OFFBOARD")
 

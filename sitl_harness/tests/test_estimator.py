@@ -71,6 +71,9 @@ def test_the_autopilot_reports_its_estimate_and_keeps_the_truth(link):
     # snapshot() is what the vehicle reports, as for real PX4; the recorded truth stays exact.
     assert np.linalg.norm(ap.snapshot().pos - ap.true_snapshot().pos - ap._estimator.error) < 0.05
     assert np.allclose(ap.drain_truth()[-1].pos, ap.true_snapshot().pos, atol=0.05)
+    # The metrics get the estimate (reference RMSE in the setpoints' frame, as for real PX4).
+    est = ap.drain_estimate()
+    assert est and np.linalg.norm(est[-1].pos - ap.snapshot().pos) < 0.05
     # Off (the default): the exact state.
     ap.stop()
     ap2 = make()
@@ -79,6 +82,7 @@ def test_the_autopilot_reports_its_estimate_and_keeps_the_truth(link):
     lp = [m for m in client.poll(0.3) if m.get_type() == "LOCAL_POSITION_NED"][-1]
     assert np.allclose([lp.x, lp.y, lp.z], ap2.snapshot().pos, atol=1e-3)
     assert np.array_equal(ap2.snapshot().pos, ap2.true_snapshot().pos)
+    assert ap2.drain_estimate() == []
 
 
 def test_sensors_publish_in_the_frame_the_estimate_believes(link):
