@@ -33,6 +33,8 @@ def test_harness_flies_the_rust_companion_collision_free(tmp_path, link):
         "--autopilot-port", str(free_port(socket.SOCK_DGRAM)),
         "--zenoh", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}",
         "--mavlink-link", link,
+        # The stack end to end on the exact state; the estimator model's contact rate is the sweeps' job.
+        "--exact-estimate",
     ]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=230)
     result_path = out / "result.json"

@@ -29,6 +29,11 @@ def px4_setup(a) -> int | None:
     return None
 
 
+def estimator_error(flag: bool | None, autopilot: str) -> bool:
+    """`run`'s estimator model: as asked, else on for the internal autopilot (real PX4 has its own)."""
+    return (autopilot == "internal") if flag is None else flag
+
+
 def _run(a) -> int:
     if (rc := px4_setup(a)) is not None:
         return rc
@@ -42,7 +47,7 @@ def _run(a) -> int:
                     lidar_rate_hz=a.lidar_rate, target_latency_s=a.target_latency,
                     lidar_latency_s=a.lidar_latency,
                     ready_timeout_s=a.ready_timeout, seed=a.seed, mavlink_signing_key=a.mavlink_signing_key,
-                    estimator_error=a.estimator_error)
+                    estimator_error=estimator_error(a.estimator_error, a.autopilot))
     result = Runner(cfg).run()
     m = result.get("metrics") or {}
     summary = {k: m.get(k) for k in ("reference_rmse_m", "target_rmse_m", "cr", "stt@8", "str@8")} if m else {}
@@ -165,9 +170,14 @@ def main(argv=None) -> int:
     r.add_argument("--lidar-latency", type=float, default=0.0, help="s, delay before each lidar scan is sent")
     r.add_argument("--ready-timeout", type=float, default=60.0)
     r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--estimator-error", action="store_true",
-                   help="internal autopilot: fly and report the state with PX4's EKF2 position error (bias + wander "
-                        "fitted to real PX4 SIH flights; sitl_harness/estimator.py) instead of the exact state")
+    est = r.add_mutually_exclusive_group()
+    est.add_argument("--estimator-error", dest="estimator_error", action="store_const", const=True, default=None,
+                     help="internal autopilot: fly and report the state with PX4's EKF2 error (position bias + wander "
+                          "and a velocity error at one of two levels, fitted to real PX4 SIH flights; "
+                          "sitl_harness/estimator.py). The default for the internal autopilot")
+    est.add_argument("--exact-estimate", dest="estimator_error", action="store_const", const=False,
+                     help="internal autopilot: report the exact state instead (optimistic: through it the companion "
+                          "touches far less often than through real PX4; docs/results/estimator_v2)")
     r.add_argument("--mavlink-signing-key", type=Path, metavar="FILE",
                    help="internal autopilot requires MAVLink 2 signing with this key (64 hex characters); "
                         "configure the companion with [mavlink] signing_key_file (e.g. --companion-arg --config ...)")

@@ -144,3 +144,11 @@ def test_hovering_emulator_wanders_off_a_still_setpoint_as_real_px4_does():
     assert 0.1 <= np.median(speeds) <= 0.45, np.median(speeds)
     o, s = _hover(Params(), 15.0, 0)
     assert np.median(o) < 0.05 and np.median(s) < 0.05, (np.median(o), np.median(s))
+
+
+def test_run_flies_the_estimator_model_by_default_on_the_emulator_only():
+    from sitl_harness.__main__ import estimator_error
+    assert estimator_error(None, "internal") is True
+    assert estimator_error(None, "px4") is False and estimator_error(None, "external") is False
+    assert estimator_error(False, "internal") is False, "--exact-estimate"
+    assert estimator_error(True, "internal") is True

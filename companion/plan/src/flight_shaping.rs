@@ -56,6 +56,12 @@ pub struct FlightShaping {
     pub clearance_above_speed_mps: f32,
     #[serde(default = "d_speed_max")]
     pub clearance_speed_max_m: f32,
+    /// Extra clearance of a waypoint planned still (m), fading to none at `clearance_slow_below_mps`,
+    /// in the same places: PX4's hover wanders with EKF2's velocity error ([`SpeedClearance`]). 0 = off.
+    #[serde(default)]
+    pub clearance_slow_m: f32,
+    #[serde(default = "d_slow_below")]
+    pub clearance_slow_below_mps: f32,
 }
 
 fn d_catch_up_lag() -> f32 {
@@ -74,6 +80,10 @@ fn d_speed_max() -> f32 {
     0.3
 }
 
+fn d_slow_below() -> f32 {
+    1.0
+}
+
 impl Default for FlightShaping {
     fn default() -> Self {
         FlightShaping {
@@ -90,6 +100,8 @@ impl Default for FlightShaping {
             clearance_per_speed_s: 0.0,
             clearance_above_speed_mps: d_above_speed(),
             clearance_speed_max_m: d_speed_max(),
+            clearance_slow_m: 0.0,
+            clearance_slow_below_mps: d_slow_below(),
         }
     }
 }
@@ -110,9 +122,17 @@ impl FlightShaping {
         self.speed_clearance(0.2).map_or(Ok(()), |s| s.validate())
     }
 
-    /// The speed-dependent clearance for waypoints `dt` apart, when `clearance_per_speed_s` is on.
+    /// The speed-dependent clearance for waypoints `dt` apart, when `clearance_per_speed_s` or
+    /// `clearance_slow_m` is on.
     pub fn speed_clearance(&self, dt: f32) -> Option<SpeedClearance> {
-        (self.clearance_per_speed_s != 0.0).then_some(SpeedClearance { per_speed_s: self.clearance_per_speed_s, above_mps: self.clearance_above_speed_mps, max_m: self.clearance_speed_max_m, dt })
+        (self.clearance_per_speed_s != 0.0 || self.clearance_slow_m != 0.0).then_some(SpeedClearance {
+            per_speed_s: self.clearance_per_speed_s,
+            above_mps: self.clearance_above_speed_mps,
+            max_m: self.clearance_speed_max_m,
+            slow_m: self.clearance_slow_m,
+            slow_below_mps: self.clearance_slow_below_mps,
+            dt,
+        })
     }
 
     /// Set the clearance margins and, with `repair_max_step`, the repair's step bound on `planner`.

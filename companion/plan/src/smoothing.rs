@@ -273,7 +273,7 @@ mod tests {
         }).collect();
         let lowest = |t: &[Vec3]| t.iter().map(|q| model.nearest(q).unwrap().0).fold(f32::INFINITY, f32::min);
         let cfg = SmoothConfig { iterations: 250, max_shift: 0.8, ..Default::default() };
-        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, dt: 0.2 };
+        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, slow_m: 0.0, slow_below_mps: 1.0, dt: 0.2 };
         let v0 = Vec3::new(3.0, 0.0, 0.0);
         let plain = smooth(&plan, Vec3::zeros(), v0, 0.2, &model, &cfg);
         let kept = smooth(&plan, Vec3::zeros(), v0, 0.2, &model, &SmoothConfig { speed: Some(speed), ..cfg });

@@ -290,6 +290,13 @@ pub struct PlanningCfg {
     pub clearance_above_speed_mps: f32,
     #[serde(default = "d_clearance_speed_max")]
     pub clearance_speed_max_m: f32,
+    /// Extra clearance of a waypoint planned still (m), fading linearly to none at
+    /// `clearance_slow_below_mps`, in the repair and the smoothing's floor: PX4's hover wanders with
+    /// EKF2's velocity error (`fafp_types::speed_clearance`). 0 = off.
+    #[serde(default = "d_clearance_slow")]
+    pub clearance_slow_m: f32,
+    #[serde(default = "d_clearance_slow_below")]
+    pub clearance_slow_below_mps: f32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -365,12 +372,20 @@ pub struct SetpointCfg {
     pub realtime_priority: u8,
     /// Where the vehicle (and its forward sensor) points while following a plan: `travel` = toward
     /// the plan's position `yaw_lookahead_s` ahead (the 90° lidar then sees what the vehicle flies
-    /// into), `target` = toward the target. Holds and take-off always face the target.
+    /// into), `target` = toward the target. Holds and take-off face the target (a hold while
+    /// following, the nearest obstacle instead with `look_at_obstacle_within_m`).
     #[serde(default = "d_yaw_mode")]
     pub yaw_mode: YawMode,
     /// Look-ahead of `travel` (s); closer than 0.5 m of travel → face the target.
     #[serde(default = "d_yaw_lookahead")]
     pub yaw_lookahead_s: f64,
+    /// While following without facing travel (the plan still or slow, or a hold), face the nearest
+    /// obstacle point (recent or remembered) within this horizontal distance of the vehicle instead
+    /// of the target, until it is `LOOK_KEEP_EXTRA_M` farther: the forward lidar then keeps seeing
+    /// the trunk a hovering vehicle wanders toward (EKF2's velocity error) and collision prevention
+    /// reads where it is now, not where a drifted estimate left it. 0 = off.
+    #[serde(default)]
+    pub look_at_obstacle_within_m: f32,
     /// Linear drag per unit mass of the vehicle (1/s), fed forward as k·v in the sent acceleration
     /// (see `Setpoint::with_drag_feedforward`); 0 = off.
     #[serde(default = "d_drag_ff")]
@@ -624,6 +639,8 @@ fn d_catch_up_lag() -> f32 { FlightShaping::default().catch_up_lag_s }
 fn d_clearance_per_speed() -> f32 { FlightShaping::default().clearance_per_speed_s }
 fn d_clearance_above_speed() -> f32 { FlightShaping::default().clearance_above_speed_mps }
 fn d_clearance_speed_max() -> f32 { FlightShaping::default().clearance_speed_max_m }
+fn d_clearance_slow() -> f32 { FlightShaping::default().clearance_slow_m }
+fn d_clearance_slow_below() -> f32 { FlightShaping::default().clearance_slow_below_mps }
 fn d_cp_min_clearance() -> f32 { 0.25 }
 fn d_cp_range() -> f32 { 3.0 }
 fn d_cp_brake_accel() -> f32 { 3.0 }
@@ -682,6 +699,8 @@ impl PlanningCfg {
             clearance_per_speed_s: self.clearance_per_speed_s,
             clearance_above_speed_mps: self.clearance_above_speed_mps,
             clearance_speed_max_m: self.clearance_speed_max_m,
+            clearance_slow_m: self.clearance_slow_m,
+            clearance_slow_below_mps: self.clearance_slow_below_mps,
         }
     }
 
@@ -692,11 +711,11 @@ impl PlanningCfg {
         if own != FlightShaping::default() && own != s {
             return Err(field_err(
                 "planning",
-                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m) too: keep one",
+                "the method file has its own [shaping] and this config's [planning] changes shaping keys (clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m, clearance_slow_m, clearance_slow_below_mps) too: keep one",
             ));
         }
-        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m } = s;
-        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space: seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m, ..self.clone() };
+        let FlightShaping { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m, clearance_slow_m, clearance_slow_below_mps } = s;
+        *self = PlanningCfg { clearance_margin_m, repair_max_step, replan_from_plan_within_m, smooth_iterations, smooth_max_shift_m, ease_in_steps, trail_guide, catch_up, catch_up_lag_s, shaping_in_seen_space: seen_space, clearance_per_speed_s, clearance_above_speed_mps, clearance_speed_max_m, clearance_slow_m, clearance_slow_below_mps, ..self.clone() };
         Ok(())
     }
 }
@@ -807,26 +826,24 @@ impl CompanionConfig {
         if !(self.setpoint.yaw_lookahead_s > 0.0 && self.setpoint.yaw_lookahead_s <= 10.0) {
             return Err(field_err("setpoint.yaw_lookahead_s", "must be in (0, 10] s"));
         }
-        if !(0.0..=0.5).contains(&self.setpoint.lead_s) {
-            return Err(field_err("setpoint.lead_s", "must be in [0, 0.5] s"));
-        }
-        if !(0.0..=2.0).contains(&self.setpoint.offset_correction_per_s) {
-            return Err(field_err("setpoint.offset_correction_per_s", "must be in [0, 2] 1/s (0 = off)"));
-        }
-        if !(0.0..=1.5).contains(&self.setpoint.offset_correction_p) {
-            return Err(field_err("setpoint.offset_correction_p", "must be in [0, 1.5] (0 = off; PX4 allows MPC_XY_P up to 2)"));
-        }
-        if !(0.0..=2.0).contains(&self.setpoint.offset_correction_max_m) {
-            return Err(field_err("setpoint.offset_correction_max_m", "must be in [0, 2] m"));
-        }
-        if !(0.0..=2.0).contains(&self.setpoint.accel_window_s) {
-            return Err(field_err("setpoint.accel_window_s", "must be in [0, 2] s (0 = the plan's own acceleration)"));
+        // Each setpoint key that has a closed range: (value, low, high, field, what the range means).
+        let sp = &self.setpoint;
+        let ranges: [(f64, f64, f64, &str, &str); 7] = [
+            (sp.lead_s, 0.0, 0.5, "setpoint.lead_s", "must be in [0, 0.5] s"),
+            (sp.offset_correction_per_s as f64, 0.0, 2.0, "setpoint.offset_correction_per_s", "must be in [0, 2] 1/s (0 = off)"),
+            (sp.offset_correction_p as f64, 0.0, 1.5, "setpoint.offset_correction_p", "must be in [0, 1.5] (0 = off; PX4 allows MPC_XY_P up to 2)"),
+            (sp.offset_correction_max_m as f64, 0.0, 2.0, "setpoint.offset_correction_max_m", "must be in [0, 2] m"),
+            (sp.accel_window_s, 0.0, 2.0, "setpoint.accel_window_s", "must be in [0, 2] s (0 = the plan's own acceleration)"),
+            (sp.drag_feedforward_per_s as f64, 0.0, 5.0, "setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"),
+            (sp.look_at_obstacle_within_m as f64, 0.0, 5.0, "setpoint.look_at_obstacle_within_m", "must be in [0, 5] m (0 = off)"),
+        ];
+        for (value, low, high, field, why) in ranges {
+            if !(low..=high).contains(&value) {
+                return Err(field_err(field, why));
+            }
         }
         if !(0.0..=1000.0).contains(&self.setpoint.max_jerk) {
             return Err(field_err("setpoint.max_jerk", "must be in [0, 1000] m/s³ (0 = unlimited)"));
-        }
-        if !(0.0..=5.0).contains(&self.setpoint.drag_feedforward_per_s) {
-            return Err(field_err("setpoint.drag_feedforward_per_s", "must be in [0, 5] 1/s"));
         }
         let cp = &self.collision_prevention;
         nonneg("collision_prevention.min_clearance_m", cp.min_clearance_m as f64)?;
@@ -943,6 +960,9 @@ mod tests {
             ("[setpoint]\noffset_correction_per_s = -0.5\n", "setpoint.offset_correction_per_s"),
             ("[setpoint]\noffset_correction_max_m = 5.0\n", "setpoint.offset_correction_max_m"),
             ("[setpoint]\noffset_correction_p = 3.0\n", "setpoint.offset_correction_p"),
+            ("[setpoint]\nlook_at_obstacle_within_m = -1.0\n", "setpoint.look_at_obstacle_within_m"),
+            ("[setpoint]\nlead_s = 0.8\n", "setpoint.lead_s"),
+            ("[planning]\nclearance_slow_m = -0.2\n", "planning.clearance_slow_m"),
             ("[collision_prevention]\nrelease_accel_mps2 = 30.0\n", "collision_prevention.release_accel_mps2"),
             ("[collision_prevention]\npass_by_margin_m = -0.1\n", "collision_prevention.pass_by_margin_m"),
             ("[flight]\naltitude = 9.0\n", "flight.altitude"),

@@ -20,6 +20,13 @@ pub struct Gains {
     pub max: f32,
 }
 
+impl Gains {
+    /// Both gains zero: the correction never shifts a setpoint, so the streamer skips it.
+    pub fn is_off(&self) -> bool {
+        self.integral <= 0.0 && self.proportional <= 0.0
+    }
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OffsetCorrection {
     /// The integral part of the shift (m; z stays 0).

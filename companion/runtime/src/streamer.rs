@@ -37,6 +37,14 @@ pub struct Selector {
     /// Send the plan's mean acceleration over this centred window (s; 0 = its own second
     /// difference): see `SetpointCfg::accel_window_s`.
     accel_window: f64,
+    /// Face the nearest obstacle within this distance when not facing travel (m; 0 = never): see
+    /// `SetpointCfg::look_at_obstacle_within_m`.
+    look_within: f32,
+    /// The nearest obstacle point this tick, within `look_within` + `LOOK_KEEP_EXTRA_M` of the
+    /// vehicle ([`Selector::see_obstacle`]).
+    near_obstacle: Option<Vec3>,
+    /// Facing that obstacle now.
+    looking: bool,
 }
 
 /// Travel yaw's hysteresis: how far the plan must move within the look-ahead to face its direction
@@ -44,9 +52,58 @@ pub struct Selector {
 pub const TRAVEL_ENTER_M: f32 = 0.5;
 pub const TRAVEL_LEAVE_M: f32 = 0.25;
 
+/// How much farther than `look_at_obstacle_within_m` an obstacle may go before the heading returns to
+/// the target (m): one threshold would flip the heading as the vehicle wanders about it.
+pub const LOOK_KEEP_EXTRA_M: f32 = 0.5;
+/// Obstacle points farther above or below the vehicle than this are not looked at (m): the lidar
+/// scans ±15°.
+const LOOK_MAX_DZ_M: f32 = 1.0;
+
+/// The obstacle point of `points` horizontally nearest `vehicle`, within `within` and `LOOK_MAX_DZ_M`.
+pub fn nearest_obstacle(points: &[Vec3], vehicle: &Vec3, within: f32) -> Option<Vec3> {
+    points
+        .iter()
+        .filter(|p| (p.z - vehicle.z).abs() <= LOOK_MAX_DZ_M)
+        .map(|p| ((p - vehicle).xy().norm(), *p))
+        .filter(|(d, _)| *d <= within)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, p)| p)
+}
+
 impl Selector {
     pub fn new(initial_yaw: f32) -> Self {
-        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0, facing_travel: false, accel_window: 0.0 }
+        Selector { hold: None, yaw: initial_yaw, was_following: false, travel_lookahead: None, lead: 0.0, facing_travel: false, accel_window: 0.0, look_within: 0.0, near_obstacle: None, looking: false }
+    }
+
+    /// Face the nearest obstacle within `within_m` while following without facing travel
+    /// (`SetpointCfg::look_at_obstacle_within_m`; 0 = never).
+    pub fn looking_at_obstacles(mut self, within_m: f32) -> Self {
+        self.look_within = within_m.max(0.0);
+        self
+    }
+
+    /// How far the streamer looks for the nearest obstacle point (m; 0 = it need not).
+    pub fn look_radius(&self) -> f32 {
+        if self.look_within > 0.0 { self.look_within + LOOK_KEEP_EXTRA_M } else { 0.0 }
+    }
+
+    /// The nearest obstacle point now (within [`Self::look_radius`]), before [`Self::select`].
+    pub fn see_obstacle(&mut self, nearest: Option<Vec3>) {
+        self.near_obstacle = nearest;
+    }
+
+    /// The heading while following without facing travel: the nearest obstacle from `vehicle` while
+    /// one is near (with hysteresis), else the target from `from` (`face`).
+    fn slow_yaw(&mut self, vehicle: &Vec3, from: &Vec3, target: Option<Vec3>) -> f32 {
+        let reach = if self.looking { self.look_within + LOOK_KEEP_EXTRA_M } else { self.look_within };
+        let near = self.near_obstacle.filter(|o| self.look_within > 0.0 && (o - vehicle).xy().norm() <= reach);
+        self.looking = near.is_some();
+        self.yaw = match (near, target) {
+            (Some(o), _) => yaw_toward(vehicle, &o, self.yaw),
+            (None, Some(t)) => yaw_toward(from, &t, self.yaw),
+            (None, None) => self.yaw,
+        };
+        self.yaw
     }
 
     /// Stream the plan `lead_s` ahead of now, so that a vehicle that responds that much late flies the
@@ -125,16 +182,17 @@ impl Selector {
                         self.facing_travel = moved.is_some_and(|m| m > if self.facing_travel { TRAVEL_LEAVE_M } else { TRAVEL_ENTER_M });
                         let yaw = match ahead {
                             Some(a) if self.facing_travel => {
+                                self.looking = false;
                                 self.yaw = yaw_toward(&s.position, &a.position, self.yaw);
                                 self.yaw
                             }
-                            _ => face(&s.position, &mut self.yaw),
+                            _ => self.slow_yaw(&vehicle, &s.position, target_now),
                         };
                         (Some(Setpoint { position: s.position, velocity: s.velocity, acceleration: s.acceleration, yaw, source: Source::Plan }), None)
                     }
                     _ => {
                         let (p, _) = *self.hold.get_or_insert((vehicle, now));
-                        (Some(Setpoint::hold(p, face(&p, &mut self.yaw))), reason)
+                        (Some(Setpoint::hold(p, self.slow_yaw(&vehicle, &p, target_now))), reason)
                     }
                 }
             }
@@ -192,7 +250,8 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
         YawMode::Target => Selector::new(0.0),
     }
     .leading(cfg.setpoint.lead_s)
-    .averaging_acceleration(cfg.setpoint.accel_window_s);
+    .averaging_acceleration(cfg.setpoint.accel_window_s)
+    .looking_at_obstacles(cfg.setpoint.look_at_obstacle_within_m);
     let mut jerk = JerkLimiter::default();
     let mut release = CpRelease::default();
     let mut offset = OffsetCorrection::default();
@@ -231,6 +290,11 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
             (inp.staleness(now), inp.latest_target())
         };
         let plan = lock(&shared.plan).clone();
+        if let (Some(p), true) = (position, selector.look_radius() > 0.0) {
+            // Recent clouds and the obstacle memory, as the planner is given them.
+            let points = lock(&shared.inputs).points_for_collision_prevention(now, cfg.inputs.point_buffer_s, &p, selector.look_radius() + LOOK_MAX_DZ_M, true, Default::default());
+            selector.see_obstacle(nearest_obstacle(&points, &p, selector.look_radius()));
+        }
         let (sp, hold_reason) = selector.select(now, desired, plan.as_deref(), stale, position.unwrap_or_else(Vec3::zeros), target.as_ref());
         // The plan's acceleration jerk-limited before collision prevention, whose braking is not.
         let sp = match sp {
@@ -242,6 +306,9 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
         };
         // Where the vehicle should be now: the plan at now (the setpoint leads it by lead_s) or the hold.
         let sp = sp.map(|s| {
+            if offset_gains.is_off() {
+                return s;
+            }
             let wanted = match s.source {
                 Source::Plan => plan.as_deref().and_then(|pl| pl.sample(now)).map(|x| x.position),
                 Source::Hold => Some(s.position),
@@ -309,7 +376,7 @@ pub fn run(shared: Arc<Shared>, link: Arc<Link>, cfg: CompanionConfig, setup: Re
             let msg = mavlink_link::setpoint(sent, &shared.frames, shared.clock.boot_ms(), vehicle.system_id, vehicle.component_id);
             let _ = link.send(&msg);
             let mut j = setpoint_json(sp, sent, &cpr, now, &shared);
-            if offset_gains.integral > 0.0 || offset_gains.proportional > 0.0 {
+            if !offset_gains.is_off() {
                 j["offset_correction"] = serde_json::json!([offset.shift().x, offset.shift().y]);
             }
             shared.log.log_json(Topic::Setpoint, now, &j);
@@ -423,5 +490,39 @@ mod tests {
         assert!(yaw(&mut s, 0.2, 10.2) > 1.0, "0.2 m: the target");
         assert!(yaw(&mut s, 0.4, 10.3) > 1.0, "0.4 m after the target: still the target");
         assert!(yaw(&mut s, 0.6, 10.4).abs() < 1e-5, "0.6 m: travel again");
+    }
+
+    #[test]
+    fn a_still_plan_faces_the_nearest_obstacle_until_it_is_farther_than_the_keep_distance() {
+        // A still plan at the origin; the target due north, a trunk point due east.
+        let t = TrackObs { stamp: 10.0, position: Vec3::new(0.0, 10.0, 2.5), velocity: Vec3::zeros(), id: 0 };
+        let still = TimedPlan { seq: 1, t0: 9.5, dt: 0.2, points: vec![Vec3::new(0.0, 0.0, 2.5); 20], latency_s: 0.0 };
+        let mut s = Selector::new(0.0).facing_travel(1.0).looking_at_obstacles(1.5);
+        assert!((s.look_radius() - 2.0).abs() < 1e-6);
+        s.select(9.6, Desired::Follow, Some(&still), None, Vec3::new(0.0, 0.0, 2.5), Some(&t));
+        let yaw = |s: &mut Selector, east: f32, now: f64| {
+            let v = Vec3::new(0.0, 0.0, 2.5);
+            s.see_obstacle(nearest_obstacle(&[Vec3::new(east, 0.0, 2.6), Vec3::new(0.0, -3.0, 2.5)], &v, s.look_radius()));
+            s.select(now, Desired::Follow, Some(&still), None, v, Some(&t)).0.unwrap().yaw
+        };
+        assert!(yaw(&mut s, 1.8, 10.0) > 1.5, "1.8 m away, not yet looked at: the target");
+        assert!(yaw(&mut s, 1.2, 10.1).abs() < 1e-5, "1.2 m: faces the trunk (east)");
+        assert!(yaw(&mut s, 1.8, 10.2).abs() < 1e-5, "back at 1.8 m: still the trunk");
+        assert!(yaw(&mut s, 2.2, 10.3) > 1.5, "beyond 2 m: the target again");
+        // Off: a still plan faces the target whatever is near.
+        let mut off = Selector::new(0.0).facing_travel(1.0);
+        assert_eq!(off.look_radius(), 0.0);
+        off.select(9.6, Desired::Follow, Some(&still), None, Vec3::new(0.0, 0.0, 2.5), Some(&t));
+        off.see_obstacle(Some(Vec3::new(1.0, 0.0, 2.5)));
+        assert!(off.select(10.0, Desired::Follow, Some(&still), None, Vec3::new(0.0, 0.0, 2.5), Some(&t)).0.unwrap().yaw > 1.5);
+    }
+
+    #[test]
+    fn nearest_obstacle_is_horizontal_and_ignores_points_far_above_or_below() {
+        let v = Vec3::new(0.0, 0.0, 2.5);
+        let pts = [Vec3::new(0.5, 0.0, 0.2), Vec3::new(1.0, 1.0, 3.0), Vec3::new(0.0, 1.2, 2.5)];
+        assert_eq!(nearest_obstacle(&pts, &v, 2.0), Some(Vec3::new(0.0, 1.2, 2.5)));
+        assert_eq!(nearest_obstacle(&pts, &v, 1.0), None);
+        assert_eq!(nearest_obstacle(&[], &v, 2.0), None);
     }
 }

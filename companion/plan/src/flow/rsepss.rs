@@ -382,7 +382,7 @@ mod tests {
         // The same post 0.3 m off a line flown at 1 m/s (0.2 m steps) and at 5 m/s (1.0 m steps):
         // with 0.1 s per m/s above 1.5 m/s (at most 0.3 m), the slow line is repaired to d_safe, the
         // fast one to d_safe + 0.3 m.
-        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, dt: 0.2 };
+        let speed = SpeedClearance { per_speed_s: 0.1, above_mps: 1.5, max_m: 0.3, slow_m: 0.0, slow_below_mps: 1.0, dt: 0.2 };
         let cfg = RsepssConfig { speed: Some(speed), ..Default::default() };
         let obs = [Vec3::new(1.0, 0.3, 0.0)];
         let line = |step: f32| (1..=64).map(|i| Vec3::new(step * i as f32, 0.0, 0.0)).collect::<Vec<_>>();
