@@ -61,9 +61,15 @@ class EstimatorError:
         velocity moved by the errors (the velocity only in the air). The height above ground moves with
         the position, so the land detector sees the estimate too, as PX4's does."""
         e = self.error
-        if truth.agl <= 0.0:            # at rest on the ground EKF2 knows it is still
+        if truth.agl <= ON_GROUND_M:    # on the ground EKF2 knows it is still, and the land detector its contact
             return replace(truth, pos=truth.pos + e)
         return replace(truth, pos=truth.pos + e, vel=truth.vel + self.vel_error, agl=max(truth.agl - float(e[2]), 0.0))
+
+
+# Resting on its gear JSBSim's height above ground is a few mm, not 0; below the land detector's contact
+# height the vehicle counts as on the ground. (Shifting that height by a 0.3 m bias made the detector see
+# a take-off and then a landing, and the commander disarmed an armed vehicle that had not left the ground.)
+ON_GROUND_M = 0.05
 
 
 def fitted_summary(p) -> str:

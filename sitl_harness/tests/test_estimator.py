@@ -56,6 +56,12 @@ def test_the_estimate_moves_velocity_only_in_the_air():
     ground = replace(air, pos=np.zeros(3), agl=0.0)
     assert np.allclose(e.estimate(air).vel, e.vel_error) and np.allclose(e.estimate(air).pos - air.pos, e.error)
     assert np.array_equal(e.estimate(ground).vel, z)
+    # Resting on its gear (a few mm above ground, as JSBSim puts it) with a large height bias: the land
+    # detector still sees it on the ground and still (a shifted height disarmed an armed vehicle).
+    e.bias = np.array([0.0, 0.0, -0.6])
+    resting = replace(ground, agl=0.004)
+    assert e.estimate(resting).agl == 0.004 and np.array_equal(e.estimate(resting).vel, z)
+    assert e.estimate(air).agl > 3.0
 
 
 def test_the_autopilot_reports_its_estimate_and_keeps_the_truth(link):
